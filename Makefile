@@ -1,0 +1,34 @@
+# Two commands set everything up on a fresh machine: `make run` and `make test`.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+OUT    ?= out
+
+.PHONY: run test bench diagrams clean
+
+$(VENV)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[test]'
+	touch $@
+
+venv: $(VENV)/.installed
+
+## run: the default mission, headless; outputs (metrics, replay) in $(OUT)/
+run: $(VENV)/.installed
+	$(PY) -m youbot_drake sim --scenario house_2022 --duration 10 --out $(OUT)/sim --record $(OUT)/sim/replay.html
+
+## test: every unit and integration test (CI runs this)
+test: $(VENV)/.installed
+	$(PY) -m pytest -q
+
+## bench: measured figures (speed, quality); slower than the tests
+bench: $(VENV)/.installed
+	$(PY) -m benchmarks.station_speed --out $(OUT)/bench
+
+## diagrams: redraw diagrams/ from the built systems
+diagrams: $(VENV)/.installed
+	$(PY) -m youbot_drake.diagrams diagrams
+
+clean:
+	rm -rf $(VENV) $(OUT) *.egg-info

@@ -1,0 +1,73 @@
+"""The command line as a user runs it: outputs written, mistakes answered with exit code 2."""
+
+import base64
+import json
+import re
+import subprocess
+import sys
+
+import pytest
+
+from youbot_drake.scenario import load_scenario
+
+
+def youbot_drake(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, "-m", "youbot_drake", *args], capture_output=True, text=True, cwd=cwd, timeout=300
+    )
+
+
+def meshcat_commands(html: str) -> list[bytes]:
+    """The scene commands a replay file carries (base64 msgpack messages)."""
+    return [base64.b64decode(m) for m in re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)]
+
+
+def test_sim_writes_metrics_and_a_replay_with_the_scene(tmp_path):
+    out = tmp_path / "run"
+    replay = tmp_path / "replay.html"
+    result = youbot_drake("sim", "--scenario", "house_2022", "--duration", "2", "--out", str(out), "--record", str(replay))
+    assert result.returncode == 0, result.stderr
+    assert "sim    2.0 s" in result.stdout  # progress
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["sim_time_s"] == pytest.approx(2.0)
+    assert metrics["wall_time_s"] > 0
+    assert metrics["realtime_factor"] == pytest.approx(2.0 / metrics["wall_time_s"])
+    html = replay.read_text()
+    assert html.startswith("<!DOCTYPE html>") and "MeshCat" in html
+    commands = meshcat_commands(html)
+    objects = b"".join(c for c in commands if b"set_object" in c)
+    for name in ["youbot/base_link/", "youbot/arm_link_3/", "youbot/gripper_finger_left/",
+                 "house/house/house/Wall10_visual", "house/house/house/TargetTable_visual"]:
+        assert f"/drake/scene/{name}".encode() in objects, name
+    for obj in load_scenario("house_2022").house.objects:
+        assert f"/drake/scene/{obj.name}/".encode() in objects, obj.name
+    assert any(b"set_animation" in c for c in commands), "the replay has no animation"
+
+
+@pytest.mark.parametrize(
+    "content, expected",
+    [
+        (None, r"missing\.yaml: no such scenario file"),
+        ("house: {walls: [{name: w, center_xy: [0, 0], lenght_m: 3}]}\n", r"house\.walls\[0\]\.lenght_m: unknown key"),
+        ("house: [unclosed\n", r"not valid YAML"),
+        ("extra_models:\n- add_model: {name: sofa, file: package://youbot_drake/sofa.sdf}\n",
+         r"extra_models\[0\]\.add_model\.file: expected a model file that exists"),
+    ],
+)
+def test_bad_scenario_exits_2_with_one_clear_line(tmp_path, content, expected):
+    path = tmp_path / "missing.yaml"
+    if content is not None:
+        path.write_text(content)
+    result = youbot_drake("sim", "--scenario", str(path), "--duration", "0.1", "--out", str(tmp_path / "o"))
+    assert result.returncode == 2
+    assert "Traceback" not in result.stderr
+    (line,) = result.stderr.strip().splitlines()
+    assert str(path) in line and re.search(expected, line), line
+
+
+def test_output_path_that_is_a_file_exits_2(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    result = youbot_drake("sim", "--duration", "0.1", "--out", str(blocker / "run"))
+    assert result.returncode == 2
+    assert "Traceback" not in result.stderr and "--out" in result.stderr

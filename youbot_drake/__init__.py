@@ -1,0 +1,1 @@
+"""youbot-drake: the youBot house mission as a Drake systems diagram."""

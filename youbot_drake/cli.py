@@ -1,0 +1,137 @@
+"""The command line: `youbot-drake COMMAND ...` (also `python -m youbot_drake`).
+
+Commands:
+  sim   build the station for a scenario, drive a short scripted motion, write metrics
+        (and, with --record, a replay).
+
+A user's mistake (bad scenario, unwritable output folder) prints one line and exits 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from youbot_drake.scenario import ScenarioError, available_scenarios, load_scenario
+
+EXIT_USAGE = 2
+
+
+class UsageError(Exception):
+    """A mistake in what the user asked for; the message says what to do instead."""
+
+
+def _output_dir(path: str) -> Path:
+    out = Path(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".write_test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as e:
+        raise UsageError(f"--out {path}: cannot write there ({e.strerror})") from None
+    return out
+
+
+def scripted_motion(t: float):
+    """A short demonstration that fits any house: turn on the spot, raise and lower the arm,
+    close and open the gripper. Returns (drive twist, arm angles rad, gripper opening m)."""
+    from youbot_drake import youbot_model as ym
+
+    rest = np.array(ym.REST_POSE_RAD)
+    candle = np.zeros(5)
+    drive = (0.0, 0.0, 0.5 if t < 8.0 else 0.0)
+    blend = np.clip((t - 1.0) / 3.0, 0.0, 1.0) * np.clip((9.0 - t) / 3.0, 0.0, 1.0)
+    arm = rest + blend * (candle - rest)
+    gripper = ym.GRIPPER_CLOSED_M if 3.0 < t < 6.0 else ym.GRIPPER_OPEN_M
+    return drive, arm, gripper
+
+
+def run_sim(args) -> dict:
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import VectorLogSink
+
+    from youbot_drake.station import make_station
+    from youbot_drake.visualization import Replay, make_meshcat
+
+    scenario = load_scenario(args.scenario)
+    out = _output_dir(args.out)
+    if args.duration <= 0:
+        raise UsageError(f"--duration {args.duration}: expected a positive number of seconds")
+    meshcat = make_meshcat() if (args.meshcat or args.record) else None
+    if args.meshcat:
+        print(f"Meshcat: {meshcat.web_url()}", flush=True)
+
+    builder = DiagramBuilder()
+    station = builder.AddSystem(make_station(scenario, meshcat))
+    pose_log = builder.AddSystem(VectorLogSink(3, publish_period=scenario.control_period_s))
+    builder.Connect(station.GetOutputPort("ground_truth.youbot_pose"), pose_log.get_input_port())
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    station_context = station.GetMyContextFromRoot(context)
+    inputs = {name: station.GetInputPort(f"youbot.{name}") for name in ("drive_command", "arm_command", "gripper_command")}
+    replay = Replay(station, meshcat) if args.record else None
+
+    simulator.Initialize()
+    wall_start = time.perf_counter()
+    dt = scenario.control_period_s
+    steps = int(round(args.duration / dt))
+    for step in range(steps):
+        t = step * dt
+        drive, arm, gripper = scripted_motion(t)
+        inputs["drive_command"].FixValue(station_context, drive)
+        inputs["arm_command"].FixValue(station_context, arm)
+        inputs["gripper_command"].FixValue(station_context, [gripper])
+        simulator.AdvanceTo(t + dt)
+        if (step + 1) % int(round(1.0 / dt)) == 0:
+            print(f"  sim {t + dt:6.1f} s / {args.duration:g} s", flush=True)
+    wall = time.perf_counter() - wall_start
+    sim_time = context.get_time()
+    log = pose_log.FindLog(context)
+    metrics = {
+        "command": "sim",
+        "scenario": scenario.name,
+        "time_step_s": scenario.plant_config.time_step,
+        "sim_time_s": sim_time,
+        "wall_time_s": wall,
+        "realtime_factor": sim_time / wall if wall > 0 else float("inf"),
+        "final_pose": [float(v) for v in log.data()[:, -1]],
+    }
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    print(f"wrote {out / 'metrics.json'}: {sim_time:.1f} s simulated in {wall:.1f} s "
+          f"({metrics['realtime_factor']:.1f}x real time)")
+    if replay is not None:
+        path = replay.write(args.record)
+        print(f"wrote {path} (open it in a browser)")
+    return metrics
+
+
+def make_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="youbot-drake", description=__doc__.splitlines()[0])
+    commands = parser.add_subparsers(dest="command", required=True)
+    sim = commands.add_parser("sim", help="build the station, drive a short scripted motion, write metrics")
+    sim.add_argument("--scenario", default="house_2022",
+                     help=f"a scenario name ({', '.join(available_scenarios())}) or a YAML file")
+    sim.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
+    sim.add_argument("--out", default="out/sim", help="output folder (default out/sim)")
+    sim.add_argument("--record", metavar="FILE.html", help="write a Meshcat replay that opens in a browser")
+    sim.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
+    sim.set_defaults(run=run_sim)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = make_parser().parse_args(argv)
+    try:
+        args.run(args)
+    except (ScenarioError, UsageError) as e:
+        print(f"youbot-drake {args.command}: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    return 0

@@ -1,0 +1,82 @@
+"""The youBot model's names (joints, links, frames), its rest pose, and how to add it to a plant.
+
+The model itself is models/youbot/youbot.sdf; these constants are the one place the rest of
+the code spells its names.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from pydrake.multibody.parsing import Parser
+
+MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
+YOUBOT_URL = "package://youbot_drake/youbot/youbot.sdf"
+MODEL_NAME = "youbot"
+
+# Joints. The base hangs from the world on x, y (prismatic, world axes) and yaw (revolute);
+# its actuators have zero position gain: the plant's PD makes them velocity servos.
+BASE_X, BASE_Y, BASE_YAW = "base_x", "base_y", "base_yaw"
+BASE_JOINTS = (BASE_X, BASE_Y, BASE_YAW)
+ARM_JOINTS = tuple(f"arm_joint_{i}" for i in range(5))
+FINGER_LEFT, FINGER_RIGHT = "gripper_finger_left_joint", "gripper_finger_right_joint"
+FINGER_JOINTS = (FINGER_LEFT, FINGER_RIGHT)
+CAMERA_YAW = "camera_yaw"
+
+# Links. arm_link_0 is the fixed arm base (welded to base_link); arm_link_5 carries the palm.
+BASE_LINK = "base_link"
+ARM_LINKS = tuple(f"arm_link_{i}" for i in range(6))
+FINGER_LINKS = ("gripper_finger_left", "gripper_finger_right")
+CAMERA_LINK = "camera_link"
+
+# Frames. gripper_tip: between the pads, z out of the gripper; camera_optical: Drake's camera
+# convention (z forward, x right, y down); hokuyo: the scan plane's centre, x forward.
+GRIPPER_TIP_FRAME = "gripper_tip"
+HOKUYO_FRAME = "hokuyo"
+CAMERA_FRAME = "camera_optical"
+ARM_BASE_FRAME = "arm_base"
+
+# Base-centre frame above the floor (m).
+BASE_HEIGHT_M = 0.096
+# The course's folded arm pose (deg), J0..J4.
+REST_POSE_DEG = (0.0, 30.91, 52.42, 72.68, 0.0)
+REST_POSE_RAD = tuple(np.radians(REST_POSE_DEG))
+# The arm's joint limits (rad), J0..J4, as in the model.
+ARM_LIMITS_RAD = ((-2.95, 2.95), (-1.5708, 1.309), (-2.2864, 2.2864), (-1.7802, 1.7802), (-1.5708, 1.5708))
+# Opening between the finger pads (m). Each finger joint's position is half the opening
+# (its pad's distance from the gripper's centre plane), from 0 to FINGER_TRAVEL_M.
+GRIPPER_OPEN_M = 0.07
+GRIPPER_CLOSED_M = 0.0
+FINGER_TRAVEL_M = 0.0375
+
+
+def make_parser(plant) -> Parser:
+    """A parser that knows the project's models as package://youbot_drake/..."""
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(MODELS_DIR / "package.xml"))
+    return parser
+
+
+def add_youbot(plant, parser: Parser | None = None):
+    """Adds the youBot (not welded: its base joints hang from the world) and returns its instance."""
+    parser = parser or make_parser(plant)
+    (instance,) = parser.AddModels(url=YOUBOT_URL)
+    return instance
+
+
+def instance_position_index(plant, instance, joint_name: str) -> int:
+    """Where a one-dof joint's position sits in the instance's own position vector."""
+    joint = plant.GetJointByName(joint_name, instance)
+    full = np.arange(plant.num_positions(), dtype=float)
+    own = plant.GetPositionsFromArray(instance, full)
+    return int(np.flatnonzero(own == joint.position_start())[0])
+
+
+def actuated_joint_names(plant, instance) -> list[str]:
+    """The instance's actuated joints in actuator order: the order of q_d (and of v_d) in the
+    plant's desired-state input port for the instance. Call it after Finalize()."""
+    indices = plant.GetJointActuatorIndices(instance)
+    if not indices:
+        raise RuntimeError("no actuators found: was the plant finalized?")
+    return [plant.get_joint_actuator(i).joint().name() for i in indices]
