@@ -53,10 +53,10 @@ def scripted_motion(t: float):
 
 
 def run_sim(args) -> dict:
-    from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import VectorLogSink
 
+    from youbot_drake.simulation import StationSimulation
     from youbot_drake.station import make_station
     from youbot_drake.visualization import Replay, make_meshcat
 
@@ -72,29 +72,21 @@ def run_sim(args) -> dict:
     station = builder.AddSystem(make_station(scenario, meshcat))
     pose_log = builder.AddSystem(VectorLogSink(3, publish_period=scenario.control_period_s))
     builder.Connect(station.GetOutputPort("ground_truth.youbot_pose"), pose_log.get_input_port())
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
-    context = simulator.get_mutable_context()
-    station_context = station.GetMyContextFromRoot(context)
-    inputs = {name: station.GetInputPort(f"youbot.{name}") for name in ("drive_command", "arm_command", "gripper_command")}
+    sim = StationSimulation(builder.Build(), station, scenario)
     replay = Replay(station, meshcat) if args.record else None
 
-    simulator.Initialize()
+    def on_step(sim):
+        drive, arm, gripper = scripted_motion(sim.time)
+        for port, value in (("drive_command", drive), ("arm_command", arm), ("gripper_command", [gripper])):
+            station.GetInputPort(f"youbot.{port}").FixValue(sim.station_context, value)
+
     wall_start = time.perf_counter()
-    dt = scenario.control_period_s
-    steps = int(round(args.duration / dt))
-    for step in range(steps):
-        t = step * dt
-        drive, arm, gripper = scripted_motion(t)
-        inputs["drive_command"].FixValue(station_context, drive)
-        inputs["arm_command"].FixValue(station_context, arm)
-        inputs["gripper_command"].FixValue(station_context, [gripper])
-        simulator.AdvanceTo(t + dt)
-        if (step + 1) % int(round(1.0 / dt)) == 0:
-            print(f"  sim {t + dt:6.1f} s / {args.duration:g} s", flush=True)
+    for second in range(1, int(np.ceil(args.duration)) + 1):
+        sim.advance_to(min(second, args.duration), on_step)
+        print(f"  sim {sim.time:6.1f} s / {args.duration:g} s", flush=True)
     wall = time.perf_counter() - wall_start
-    sim_time = context.get_time()
-    log = pose_log.FindLog(context)
+    sim_time = sim.time
+    log = pose_log.FindLog(sim.context)
     metrics = {
         "command": "sim",
         "scenario": scenario.name,

@@ -1,0 +1,97 @@
+"""The station's real-time factor: the youBot driving through house_2022 at 0.5 m/s.
+
+    python -m benchmarks.station_speed [--runs 3] [--duration 60] [--out out/bench]
+
+The route follows the south room back and forth (ground truth steers it: this measures the
+world, not the robot's program), arm at rest. Each configuration runs several times; the
+report gives the median and the spread, and the ratio of sleeping objects to full physics
+measured in the same session.
+"""
+
+import argparse
+import json
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder
+
+from youbot_drake.scenario import load_scenario
+from youbot_drake.simulation import StationSimulation
+from youbot_drake.station import make_station
+
+SPEED_M_S = 0.5
+# East-west along the south room, clear of tables 1 and 2 (y = -6 +/- 0.4).
+ROUTE_X = [6.0, -6.5, 6.0, -6.5]
+
+
+def drive_route(duration_s: float, sleep_objects: bool, time_step: float | None = None) -> dict:
+    scenario = load_scenario("house_2022")
+    if time_step:
+        scenario.plant_config.time_step = time_step
+    builder = DiagramBuilder()
+    station = builder.AddSystem(make_station(scenario))
+    sim = StationSimulation(builder.Build(), station, scenario, sleep_objects=sleep_objects)
+    drive = station.GetInputPort("youbot.drive_command")
+    pose = station.GetOutputPort("ground_truth.youbot_pose")
+    y_line = scenario.robot_start.xy_m[1]
+    leg = [0]
+    travelled = [0.0, None]
+
+    def steer(sim):
+        x, y, yaw = pose.Eval(sim.station_context)
+        if travelled[1] is not None:
+            travelled[0] += np.hypot(x - travelled[1][0], y - travelled[1][1])
+        travelled[1] = (x, y)
+        goal = np.array([ROUTE_X[leg[0] % len(ROUTE_X)], y_line])
+        error = goal - (x, y)
+        if np.linalg.norm(error) < 0.2:
+            leg[0] += 1
+        v_world = error / max(np.linalg.norm(error), 1e-9) * min(SPEED_M_S, 1.5 * np.linalg.norm(error))
+        c, s = np.cos(yaw), np.sin(yaw)
+        drive.FixValue(sim.station_context, [c * v_world[0] + s * v_world[1], -s * v_world[0] + c * v_world[1], 0.0])
+
+    start = time.perf_counter()
+    sim.advance_to(duration_s, steer)
+    wall = time.perf_counter() - start
+    return {"wall_time_s": wall, "realtime_factor": duration_s / wall, "path_m": travelled[0]}
+
+
+def median_of(runs: list[dict], key: str) -> float:
+    return statistics.median(r[key] for r in runs)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--duration", type=float, default=60.0)
+    parser.add_argument("--out", default="out/bench")
+    args = parser.parse_args(argv)
+    configs = {
+        "driving, objects sleep (default)": dict(sleep_objects=True),
+        "driving, full physics": dict(sleep_objects=False),
+    }
+    results = {}
+    for label, kwargs in configs.items():
+        runs = []
+        for i in range(args.runs):
+            runs.append(drive_route(args.duration, **kwargs))
+            print(f"  {label} run {i + 1}: {runs[-1]['realtime_factor']:.1f}x real time, "
+                  f"{runs[-1]['path_m']:.1f} m driven", flush=True)
+        results[label] = {"runs": runs, "median_realtime_factor": median_of(runs, "realtime_factor")}
+    print(f"\nstation real-time factor, {args.duration:g} s simulated at 0.5 m/s, median of {args.runs}:")
+    for label, r in results.items():
+        factors = [x["realtime_factor"] for x in r["runs"]]
+        print(f"  {label:36s} {r['median_realtime_factor']:6.1f}x  (runs: {', '.join(f'{f:.1f}' for f in factors)})")
+    ratio = (results["driving, objects sleep (default)"]["median_realtime_factor"]
+             / results["driving, full physics"]["median_realtime_factor"])
+    print(f"  sleeping objects / full physics: {ratio:.2f}x")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "station_speed.json").write_text(json.dumps(results, indent=2) + "\n")
+    print(f"wrote {out / 'station_speed.json'}")
+
+
+if __name__ == "__main__":
+    main()
