@@ -38,24 +38,11 @@ def _output_dir(path: str) -> Path:
     return out
 
 
-def scripted_motion(t: float):
-    """A short demonstration that fits any house: turn on the spot, raise and lower the arm,
-    close and open the gripper. Returns (drive twist, arm angles rad, gripper opening m)."""
-    from youbot_drake import youbot_model as ym
-
-    rest = np.array(ym.REST_POSE_RAD)
-    candle = np.zeros(5)
-    drive = (0.0, 0.0, 0.5 if t < 8.0 else 0.0)
-    blend = np.clip((t - 1.0) / 3.0, 0.0, 1.0) * np.clip((9.0 - t) / 3.0, 0.0, 1.0)
-    arm = rest + blend * (candle - rest)
-    gripper = ym.GRIPPER_CLOSED_M if 3.0 < t < 6.0 else ym.GRIPPER_OPEN_M
-    return drive, arm, gripper
-
-
 def run_sim(args) -> dict:
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import VectorLogSink
 
+    from youbot_drake.scripted import scripted_motion
     from youbot_drake.simulation import StationSimulation
     from youbot_drake.station import make_station
     from youbot_drake.visualization import Replay, make_meshcat
