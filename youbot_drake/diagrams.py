@@ -4,7 +4,7 @@ Each drawing is Graphviz text from Drake's `GetGraphvizString`, with Drake's per
 system ids renumbered in order of appearance and the connections sorted, so that the same
 diagram gives the same text;
 a test compares the committed files with freshly built ones. Where Graphviz's `dot` is
-installed, an SVG is written beside each .dot file.
+installed, an SVG is written beside each .dot file. Each scenario's house plan is drawn too.
 """
 
 import re
@@ -13,7 +13,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from youbot_drake.scenario import load_scenario
+from youbot_drake.pictures import save_house_plan
+from youbot_drake.scenario import available_scenarios, load_scenario
 from youbot_drake.station import make_station
 
 
@@ -55,6 +56,10 @@ def write(folder: Path) -> list[Path]:
             written.append(svg)
     if not dot:
         print("(Graphviz's dot is not installed: wrote .dot files only)")
+    for name in available_scenarios():
+        path = folder / f"{name}.png"
+        save_house_plan(load_scenario(name), path)
+        written.append(path)
     return written
 
 

@@ -1,0 +1,65 @@
+"""Pictures people would rather look at than read: the house plan of a scenario.
+
+`draw_house(scenario, ax)` draws the ground truth (walls, tables, objects, beacons, the
+robot's start) in world metres; maps and paths of later runs are drawn over it.
+"""
+
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")  # headless: pictures go to files
+import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib import patches  # noqa: E402
+from matplotlib.transforms import Affine2D  # noqa: E402
+
+from youbot_drake.scenario import Scenario  # noqa: E402
+
+CHASSIS_M = (0.58, 0.38)
+ROLE_COLOURS = {"easy": "#2b8a3e", "hard": "#c92a2a", "target": "#1864ab", "": "#7f5539"}
+
+
+def draw_house(scenario: Scenario, ax) -> None:
+    h = scenario.house
+    half = h.size_m / 2
+    ax.add_patch(patches.Rectangle((-half, -half), h.size_m, h.size_m, color="#f1ede4", zorder=0))
+    for w in h.walls:
+        rect = patches.Rectangle((-w.length_m / 2, -w.thickness_m / 2), w.length_m, w.thickness_m, color="#495057")
+        rect.set_transform(Affine2D().rotate_deg(w.yaw_deg).translate(*w.center_xy) + ax.transData)
+        ax.add_patch(rect)
+    for t in h.tables:
+        colour = ROLE_COLOURS.get(t.role, ROLE_COLOURS[""])
+        ax.add_patch(patches.Circle(t.center_xy, t.diameter_m / 2, facecolor=colour, alpha=0.25, edgecolor=colour))
+        ax.annotate(f"{t.name}\n{t.role}" if t.role else t.name, (t.center_xy[0], t.center_xy[1] + t.diameter_m / 2),
+                    xytext=(0, 3), textcoords="offset points", ha="center", va="bottom", fontsize=6, color=colour)
+    for o in h.objects:
+        ax.plot(o.xyz_m[0], o.xyz_m[1], "s" if o.shape == "box" else "o", markersize=3,
+                color=o.color_rgba[:3], markeredgecolor="k", markeredgewidth=0.3)
+    for b in h.beacons:
+        ax.plot(b.xyz_m[0], b.xyz_m[1], "^", color="#0c8599", markersize=7)
+        ax.annotate(b.name, b.xyz_m[:2], xytext=(4, 4), textcoords="offset points", fontsize=7, color="#0c8599")
+    draw_robot(ax, *scenario.robot_start.xy_m, math.radians(scenario.robot_start.yaw_deg), label="start")
+    ax.set_xlim(-half - 0.3, half + 0.3)
+    ax.set_ylim(-half - 0.3, half + 0.3)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m, east)")
+    ax.set_ylabel("y (m, north)")
+
+
+def draw_robot(ax, x, y, yaw, label=None, colour="#e8590c"):
+    length, width = CHASSIS_M
+    body = patches.Rectangle((-length / 2, -width / 2), length, width, facecolor=colour, alpha=0.6)
+    body.set_transform(Affine2D().rotate(yaw).translate(x, y) + ax.transData)
+    ax.add_patch(body)
+    ax.arrow(x, y, 0.45 * math.cos(yaw), 0.45 * math.sin(yaw), width=0.04, color=colour)
+    if label:
+        ax.annotate(label, (x, y), xytext=(6, -12), textcoords="offset points", fontsize=7, color=colour)
+
+
+def save_house_plan(scenario: Scenario, path) -> None:
+    fig, ax = plt.subplots(figsize=(6, 6), dpi=120)
+    draw_house(scenario, ax)
+    ax.set_title(f"{scenario.name}: the house (ground truth)")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
