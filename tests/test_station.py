@@ -53,7 +53,8 @@ def test_ports_are_named_model_dot_port(house):
     station = make_station(house)
     names = [station.get_input_port(i).get_name() for i in range(station.num_input_ports())]
     names += [station.get_output_port(i).get_name() for i in range(station.num_output_ports())]
-    assert all(n.split(".")[0] in ("youbot", "ground_truth") for n in names), names
+    models = ("youbot", "ground_truth", "gps", "compass", "beacons", "odometry")
+    assert all(n.split(".")[0] in models for n in names), names
     assert "youbot.drive_command" in names and "ground_truth.youbot_pose" in names
 
 
@@ -84,10 +85,10 @@ def test_wheel_speeds_respect_the_caps(open_floor):
     run = Run(open_floor)
     run.fix("drive_command", [2.0, -1.0, 3.0])  # far beyond every cap
     limits = BaseLimits()
-    previous = run.read("youbot.wheel_speeds")
+    previous = run.read("ground_truth.wheel_speeds")
     for k in range(60):
         run.advance((k + 0.5) * 0.05)  # between two driver updates: exactly one has passed
-        speeds = run.read("youbot.wheel_speeds")
+        speeds = run.read("ground_truth.wheel_speeds")
         assert np.max(np.abs(speeds - previous)) <= limits.max_wheel_speed_step_rad_s + 1e-9
         assert np.max(np.abs(speeds)) <= limits.max_wheel_speed_rad_s + 1e-9
         previous = speeds

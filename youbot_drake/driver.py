@@ -141,7 +141,9 @@ def desired_state_mixer(plant, youbot) -> SymbolicVectorSystem:
     state = [Variable(f"x{i}") for i in range(nq + plant.num_velocities(youbot))]
     vx, vy, wz = (Variable(n) for n in ("vx", "vy", "wz"))
     targets = [Variable(f"target{i}") for i in range(7)]
-    yaw = state[ym.instance_position_index(plant, youbot, ym.BASE_YAW)]
+    # The velocity held over a plant step turns with the base: rotate it by the yaw at the
+    # step's middle, or a base that drives while turning drifts sideways by v wz dt / 2.
+    yaw = state[ym.instance_position_index(plant, youbot, ym.BASE_YAW)] + wz * plant.time_step() / 2
     c, s = cos(yaw), sin(yaw)
     wanted = {
         ym.BASE_X: (0.0, c * vx - s * vy),

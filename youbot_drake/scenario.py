@@ -19,6 +19,8 @@ from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.parsing import ModelDirective, PackageMap
 from pydrake.multibody.plant import MultibodyPlantConfig
 
+from youbot_drake.sensors.beacons import BeaconSettings
+from youbot_drake.sensors.odometry import OdometrySettings
 from youbot_drake.youbot_model import REST_POSE_DEG
 
 MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
@@ -108,14 +110,25 @@ class RobotStart:
 
 
 @dc.dataclass
+class Sensors:
+    """The sensors' settings (the course's values by default)."""
+
+    beacons: BeaconSettings = dc.field(default_factory=BeaconSettings)
+    odometry: OdometrySettings = dc.field(default_factory=OdometrySettings)
+
+
+@dc.dataclass
 class Scenario:
     name: str = ""
     description: str = ""
+    # Seeds every random draw (sensor noise): same scenario and seed, same run.
+    seed: int = 0
     plant_config: MultibodyPlantConfig = dc.field(default_factory=_default_plant_config)
     # The robot program's rate: the course ran it synchronously every 50 ms.
     control_period_s: float = 0.05
     house: House = dc.field(default_factory=House)
     robot_start: RobotStart = dc.field(default_factory=RobotStart)
+    sensors: Sensors = dc.field(default_factory=Sensors)
     # Anything else to add to the world (furniture, say), as Drake model directives.
     extra_models: list[ModelDirective] = dc.field(default_factory=list)
 
@@ -192,6 +205,10 @@ def _check_keys(data, schema, where: str, source: str) -> None:
     if schema is float:
         if isinstance(data, bool) or not isinstance(data, (int, float)):
             raise ScenarioError(f"{source}: {where}: expected a number, got {data!r}")
+        return
+    if schema is int:
+        if isinstance(data, bool) or not isinstance(data, int):
+            raise ScenarioError(f"{source}: {where}: expected a whole number, got {data!r}")
         return
     if schema is str:
         if not isinstance(data, str):
@@ -272,6 +289,9 @@ def _check_values(s: Scenario, source: str) -> None:
     half = h.size_m / 2
     if not all(abs(c) < half for c in r.xy_m):
         fail("robot_start.xy_m", f"a point inside the {h.size_m} m house", r.xy_m)
+    for name in (f.name for f in dc.fields(Sensors)):
+        for field, expected, got in getattr(s.sensors, name).problems():
+            fail(f"sensors.{name}.{field}", expected, got)
     packages = PackageMap()
     packages.AddPackageXml(str(MODELS_DIR / "package.xml"))
     for i, directive in enumerate(s.extra_models):

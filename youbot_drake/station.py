@@ -9,16 +9,21 @@ Ports, named `{model}.{port}`:
   `youbot.drive_command` [forward m/s, leftward m/s, yaw rad/s], `youbot.arm_command` [5 rad],
   `youbot.gripper_command` [pad opening m], `youbot.camera_yaw_command` [rad];
 - what the robot's own encoders read: `youbot.arm_position_measured` [5],
-  `youbot.gripper_opening_measured` [1], `youbot.camera_yaw_measured` [1],
-  `youbot.wheel_angles` [4], `youbot.wheel_speeds` [4];
+  `youbot.gripper_opening_measured` [1], `youbot.camera_yaw_measured` [1];
+- the sensors (which of them the robot may read depends on the milestone):
+  `gps.position` [x, y, z], `compass.yaw` [1], `beacons.ranges` [n, NaN = not heard],
+  `beacons.positions` [3 n], `odometry.pose` [x, y, yaw from the start],
+  `odometry.wheel_angles` [4, with slip];
 - ground truth, for the evaluator, tests and visualisation only (never the autonomy):
   `ground_truth.youbot_pose` [x, y, yaw], `ground_truth.plant_state`,
-  `ground_truth.body_poses`, `ground_truth.contact_results`, `ground_truth.query_object`.
+  `ground_truth.body_poses`, `ground_truth.contact_results`, `ground_truth.query_object`,
+  `ground_truth.wheel_angles`, `ground_truth.wheel_speeds` [4] (as driven, no slip).
 """
 
 from __future__ import annotations
 
 import math
+import zlib
 
 import numpy as np
 from pydrake.geometry import (
@@ -38,6 +43,9 @@ from youbot_drake import youbot_model as ym
 from youbot_drake.driver import YoubotDriver, desired_state_mixer
 from youbot_drake.house import house_sdf, object_sdf, object_shape_collision_name
 from youbot_drake.scenario import Scenario, ScenarioError
+from youbot_drake.sensors.beacons import BeaconRangeSensor
+from youbot_drake.sensors.gps import gps_and_compass
+from youbot_drake.sensors.odometry import WheelOdometry
 
 GROUND_TRUTH_PORTS = (
     "ground_truth.youbot_pose",
@@ -104,6 +112,33 @@ def _selector(plant, youbot, joint_names) -> np.ndarray:
     return rows
 
 
+def sensor_seed(scenario: Scenario, sensor: str) -> np.random.SeedSequence:
+    """Each sensor's own stream, from the scenario's seed and the sensor's name."""
+    return np.random.SeedSequence([scenario.seed, zlib.crc32(sensor.encode())])
+
+
+def add_sensors(builder, plant, youbot, driver, scenario: Scenario) -> None:
+    """GPS, compass, beacons and odometry, with their ports exported."""
+    settings = scenario.sensors
+    gps, compass = gps_and_compass(builder, plant, youbot)
+    builder.ExportOutput(gps, "gps.position")
+    builder.ExportOutput(compass, "compass.yaw")
+    beacons = builder.AddNamedSystem(
+        "beacons",
+        BeaconRangeSensor([b.xyz_m for b in scenario.house.beacons], settings.beacons, sensor_seed(scenario, "beacons")),
+    )
+    builder.Connect(gps, beacons.GetInputPort("base_position"))
+    odometry = builder.AddNamedSystem(
+        "odometry", WheelOdometry(settings.odometry, sensor_seed(scenario, "odometry"))
+    )
+    builder.Connect(driver.GetOutputPort("wheel_angles"), odometry.GetInputPort("wheel_angles"))
+    for system, port in ((beacons, "ranges"), (beacons, "positions"), (odometry, "pose"), (odometry, "wheel_angles")):
+        builder.ExportOutput(system.GetOutputPort(port), f"{system.get_name()}.{port}")
+    # What the wheels were driven to do, exactly: ground truth (odometry adds the slip).
+    for port in ("wheel_angles", "wheel_speeds"):
+        builder.ExportOutput(driver.GetOutputPort(port), f"ground_truth.{port}")
+
+
 def make_station(scenario: Scenario, meshcat=None):
     """Builds the station Diagram (named "station") for a scenario; see the module's ports."""
     builder = DiagramBuilder()
@@ -132,8 +167,7 @@ def make_station(scenario: Scenario, meshcat=None):
 
     for port in ("drive_command", "arm_command", "gripper_command", "camera_yaw_command"):
         builder.ExportInput(driver.GetInputPort(port), f"youbot.{port}")
-    for port in ("wheel_angles", "wheel_speeds"):
-        builder.ExportOutput(driver.GetOutputPort(port), f"youbot.{port}")
+    add_sensors(builder, plant, youbot, driver, scenario)
 
     fingers = _selector(plant, youbot, [ym.FINGER_LEFT, ym.FINGER_RIGHT]).sum(axis=0, keepdims=True)
     for name, matrix in (
