@@ -47,6 +47,10 @@ def test_malformed_yaml_names_the_file(tmp_path):
         ("plant_config: {time_stepp: 0.001}\n", r"plant_config: .*time_stepp"),
         ("plant_config: {discrete_contact_approximation: tamsi}\n", r"discrete_contact_approximation: expected 'sap'"),
         ("robot_start: {xy_m: [20, 0]}\n", r"robot_start\.xy_m: expected a point inside"),
+        ("house: {walls: [{name: W, center_xy: [1, 0], yaw_deg: 90, length_m: 3}]}\nrobot_start: {xy_m: [0.8, 0]}\n",
+         r"robot_start: expected a pose where the robot's chassis is clear of walls and tables, not on W"),
+        ("house: {tables: [{name: T, center_xy: [0, 0.6]}]}\nrobot_start: {xy_m: [0, 0], yaw_deg: 90}\n",
+         r"robot_start: .* not on T"),
         (
             "extra_models:\n- add_model: {name: chair, file: package://youbot_drake/no/chair.sdf}\n",
             r"extra_models\[0\]\.add_model\.file: expected a model file that exists",

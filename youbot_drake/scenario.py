@@ -14,6 +14,7 @@ import math
 import typing
 from pathlib import Path
 
+import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.parsing import ModelDirective, PackageMap
@@ -52,6 +53,14 @@ class Wall:
     thickness_m: float = 0.1
     height_m: float = 0.4
 
+    def contains(self, x, y):
+        """Whether world points (arrays) are inside the wall's footprint."""
+        yaw = math.radians(self.yaw_deg)
+        dx, dy = np.subtract(x, self.center_xy[0]), np.subtract(y, self.center_xy[1])
+        along = dx * math.cos(yaw) + dy * math.sin(yaw)
+        across = -dx * math.sin(yaw) + dy * math.cos(yaw)
+        return (np.abs(along) <= self.length_m / 2) & (np.abs(across) <= self.thickness_m / 2)
+
 
 @dc.dataclass
 class Table:
@@ -63,6 +72,9 @@ class Table:
     height_m: float = 0.185
     # "easy", "hard" or "target": ground truth for the evaluator; the robot finds out.
     role: str = ""
+
+    def contains(self, x, y):
+        return np.hypot(np.subtract(x, self.center_xy[0]), np.subtract(y, self.center_xy[1])) <= self.diameter_m / 2
 
 
 @dc.dataclass
@@ -221,6 +233,14 @@ def _check_keys(data, schema, where: str, source: str) -> None:
         raise ScenarioError(f"{source}: {where}: {e}") from None
 
 
+def footprint_points(xy, yaw: float, length_m: float = 0.58, width_m: float = 0.38, step_m: float = 0.02):
+    """Points covering the youBot's chassis rectangle at a base pose (world x, y arrays)."""
+    u, v = np.meshgrid(np.linspace(-length_m / 2, length_m / 2, int(length_m / step_m) + 1),
+                       np.linspace(-width_m / 2, width_m / 2, int(width_m / step_m) + 1))
+    c, s = math.cos(yaw), math.sin(yaw)
+    return xy[0] + c * u - s * v, xy[1] + s * u + c * v
+
+
 def _join(where: str, key: str) -> str:
     return f"{where}.{key}" if where else key
 
@@ -289,6 +309,11 @@ def _check_values(s: Scenario, source: str) -> None:
     half = h.size_m / 2
     if not all(abs(c) < half for c in r.xy_m):
         fail("robot_start.xy_m", f"a point inside the {h.size_m} m house", r.xy_m)
+    x, y = footprint_points(r.xy_m, math.radians(r.yaw_deg))
+    for thing in [*h.walls, *h.tables]:
+        if np.any(thing.contains(x, y)):
+            fail("robot_start", f"a pose where the robot's chassis is clear of walls and tables, not on {thing.name}",
+                 {"xy_m": r.xy_m, "yaw_deg": r.yaw_deg})
     for name in (f.name for f in dc.fields(Sensors)):
         for field, expected, got in getattr(s.sensors, name).problems():
             fail(f"sensors.{name}.{field}", expected, got)

@@ -1,0 +1,1 @@
+"""The evaluator's side: ground truth from the scenario, and the metrics of a run. Never the robot's."""

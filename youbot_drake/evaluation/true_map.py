@@ -1,0 +1,71 @@
+"""The true occupancy map of a scenario, in the scan plane, and the map-quality metrics.
+
+What the lidar can see is what stands in its scan plane (0.174 m above the floor): walls and
+tables; objects (on the tables) and beacons (0.1 m high) are not in it. The grid follows the
+robot's occupancy grid's convention: a square of size_m centred at center_xy, indexed
+[row = y, col = x], cell (r, c) centred at lower_left + ((c + 0.5) res, (r + 0.5) res).
+"""
+
+import dataclasses as dc
+
+import numpy as np
+from scipy import ndimage
+
+from youbot_drake.scenario import Scenario
+
+SCAN_PLANE_HEIGHT_M = 0.174
+
+
+@dc.dataclass
+class TrueMap:
+    occupied: np.ndarray  # bool [rows, cols]: an obstacle stands on the cell's centre
+    reachable_free: np.ndarray  # bool: free cells connected to the robot's start
+    lower_left_xy: tuple[float, float]
+    resolution_m: float
+
+    @property
+    def surface(self) -> np.ndarray:
+        """Occupied cells that touch the reachable free space: what a lidar can see."""
+        return self.occupied & ndimage.binary_dilation(self.reachable_free, structure=np.ones((3, 3), bool))
+
+
+def cell_centres(center_xy, size_m: float, resolution_m: float):
+    n = int(round(size_m / resolution_m))
+    x0 = center_xy[0] - size_m / 2
+    y0 = center_xy[1] - size_m / 2
+    xs = x0 + (np.arange(n) + 0.5) * resolution_m
+    ys = y0 + (np.arange(n) + 0.5) * resolution_m
+    return np.meshgrid(xs, ys), (x0, y0)
+
+
+def true_map(scenario: Scenario, center_xy=(0.0, 0.0), size_m: float = 16.0, resolution_m: float = 0.05) -> TrueMap:
+    (x, y), lower_left = cell_centres(center_xy, size_m, resolution_m)
+    occupied = np.zeros(x.shape, dtype=bool)
+    for thing in [*scenario.house.walls, *scenario.house.tables]:
+        if thing.height_m >= SCAN_PLANE_HEIGHT_M:
+            occupied |= thing.contains(x, y)
+    half = scenario.house.size_m / 2
+    inside = (np.abs(x) < half) & (np.abs(y) < half)
+    labels, _ = ndimage.label(~occupied & inside)
+    start = scenario.robot_start.xy_m
+    r = int((start[1] - lower_left[1]) / resolution_m)
+    c = int((start[0] - lower_left[0]) / resolution_m)
+    if not (0 <= r < x.shape[0] and 0 <= c < x.shape[1]) or labels[r, c] == 0:
+        raise ValueError(f"scenario {scenario.name!r}: the robot's start {start} is not on free floor of the map")
+    return TrueMap(occupied, labels == labels[r, c], lower_left, resolution_m)
+
+
+def map_quality(truth: TrueMap, known_free: np.ndarray, known_occupied: np.ndarray) -> dict:
+    """Coverage of the reachable free area, and occupied precision/recall with one-cell tolerance."""
+    near = np.ones((3, 3), bool)
+    reachable = truth.reachable_free
+    coverage = float((known_free & reachable).sum() / reachable.sum())
+    true_near = ndimage.binary_dilation(truth.occupied, structure=near)
+    mapped_near = ndimage.binary_dilation(known_occupied, structure=near)
+    mapped = known_occupied.sum()
+    surface = truth.surface
+    return {
+        "coverage": coverage,
+        "occupied_precision": float((known_occupied & true_near).sum() / mapped) if mapped else 0.0,
+        "occupied_recall": float((surface & mapped_near).sum() / surface.sum()),
+    }
