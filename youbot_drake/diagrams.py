@@ -13,6 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from youbot_drake.mission.transitions import graphviz as mission_graphviz
 from youbot_drake.pictures import save_house_plan
 from youbot_drake.scenario import available_scenarios, load_scenario
 from youbot_drake.station import make_station
@@ -39,7 +40,10 @@ def stable_graphviz(diagram, max_depth: int = 1) -> str:
 
 def drawings() -> dict[str, str]:
     """File stem -> Graphviz text, for every drawing in diagrams/."""
-    return {"station": stable_graphviz(make_station(load_scenario("house_2022")))}
+    return {
+        "station": stable_graphviz(make_station(load_scenario("house_2022"))),
+        "mission": mission_graphviz(),
+    }
 
 
 def write(folder: Path) -> list[Path]:

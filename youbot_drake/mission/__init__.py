@@ -1,0 +1,1 @@
+"""The mission: its phases, their transitions (data), and the state machine system."""

@@ -1,0 +1,55 @@
+"""The mission's phases and transitions, as data.
+
+A phase handler returns an event name; the table says where each (phase, event) leads.
+`make diagrams` draws this table (diagrams/mission.dot), so the picture is the code.
+"""
+
+import dataclasses as dc
+
+
+@dc.dataclass(frozen=True)
+class Transition:
+    source: str
+    event: str
+    target: str
+
+
+# The course's seed mission: explore -> navigation finished -> find tables -> find target ->
+# model tables -> grasp/place loop -> done. Phases join the table as they are built.
+TRANSITIONS = (
+    Transition("explore", "no_reachable_frontier", "navigation_finished"),
+)
+INITIAL_PHASE = "explore"
+FINAL_PHASES = ("navigation_finished",)
+
+
+class UnknownTransition(RuntimeError):
+    pass
+
+
+def next_phase(phase: str, event: str, transitions=TRANSITIONS) -> str:
+    for t in transitions:
+        if t.source == phase and t.event == event:
+            return t.target
+    raise UnknownTransition(f"no transition from phase {phase!r} on event {event!r}")
+
+
+def phases(transitions=TRANSITIONS) -> list[str]:
+    seen = [INITIAL_PHASE]
+    for t in transitions:
+        for p in (t.source, t.target):
+            if p not in seen:
+                seen.append(p)
+    return seen
+
+
+def graphviz(transitions=TRANSITIONS) -> str:
+    lines = ["digraph mission {", "  rankdir=LR;", '  node [shape=box, style=rounded, fontname="Helvetica"];',
+             '  start [shape=point];', f'  start -> "{INITIAL_PHASE}";']
+    for p in phases(transitions):
+        shape = ", peripheries=2" if p in FINAL_PHASES else ""
+        lines.append(f'  "{p}" [label="{p.replace("_", " ")}"{shape}];')
+    for t in transitions:
+        lines.append(f'  "{t.source}" -> "{t.target}" [label="{t.event.replace("_", " ")}", fontsize=10];')
+    lines.append("}")
+    return "\n".join(lines) + "\n"

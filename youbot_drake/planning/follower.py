@@ -1,0 +1,83 @@
+"""Path following for the omnidirectional base: a pure-pursuit carrot within the course's caps.
+
+The base can drive sideways, but the lidar sees only the 240 deg in front, so the follower
+turns to face the way it is going and slows down while the way is outside its view. The
+command is the course's body twist (forward, leftward, yaw rate); the driver applies the
+wheel caps after it.
+"""
+
+import dataclasses as dc
+import math
+
+import numpy as np
+
+
+@dc.dataclass(frozen=True)
+class FollowerSettings:
+    max_speed_m_s: float = 0.5
+    lookahead_m: float = 0.45
+    goal_tolerance_m: float = 0.12
+    # Slow down within this distance of the path's end (m).
+    slow_radius_m: float = 0.6
+    yaw_gain_per_s: float = 2.0
+    max_yaw_rate_rad_s: float = 0.5
+    # Full speed while the way ahead is within this angle of the heading (rad) ...
+    full_speed_heading_rad: float = math.radians(30)
+    # ... and none beyond this one (the lidar is blind behind its 240 deg).
+    blind_heading_rad: float = math.radians(100)
+
+
+def wrap_angle(a):
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def _closest_arclength(path: np.ndarray, xy: np.ndarray) -> tuple[float, np.ndarray]:
+    """Arc length along the polyline of its point nearest xy, and the segment lengths."""
+    a, b = path[:-1], path[1:]
+    ab = b - a
+    lengths = np.linalg.norm(ab, axis=1)
+    t = np.clip(np.einsum("ij,ij->i", xy - a, ab) / np.maximum(lengths**2, 1e-12), 0.0, 1.0)
+    nearest = a + t[:, None] * ab
+    i = int(np.argmin(np.linalg.norm(nearest - xy, axis=1)))
+    return float(np.sum(lengths[:i]) + t[i] * lengths[i]), lengths
+
+
+def point_at(path: np.ndarray, s: float, lengths: np.ndarray) -> np.ndarray:
+    cumulative = np.concatenate([[0.0], np.cumsum(lengths)])
+    s = min(max(s, 0.0), cumulative[-1])
+    i = min(int(np.searchsorted(cumulative, s, side="right")) - 1, len(lengths) - 1)
+    t = (s - cumulative[i]) / max(lengths[i], 1e-12)
+    return path[i] + t * (path[i + 1] - path[i])
+
+
+def follow(path_xy, pose, settings: FollowerSettings = FollowerSettings()):
+    """The body twist that takes the base along path_xy from pose (x, y, yaw).
+
+    Returns (twist, arrived): arrived when the base is within goal_tolerance_m of the end.
+    """
+    path = np.asarray(path_xy, dtype=float).reshape(-1, 2)
+    xy, yaw = np.asarray(pose[:2], dtype=float), float(pose[2])
+    goal = path[-1]
+    to_goal = np.linalg.norm(goal - xy)
+    if to_goal < settings.goal_tolerance_m:
+        return np.zeros(3), True
+    if len(path) == 1:
+        carrot = goal
+    else:
+        s, lengths = _closest_arclength(path, xy)
+        carrot = point_at(path, s + settings.lookahead_m, lengths)
+    way = carrot - xy
+    if np.linalg.norm(way) < 1e-9:
+        way = goal - xy
+    heading = math.atan2(way[1], way[0])
+    error = float(wrap_angle(heading - yaw))
+    yaw_rate = float(np.clip(settings.yaw_gain_per_s * error, -settings.max_yaw_rate_rad_s, settings.max_yaw_rate_rad_s))
+    lo, hi = settings.full_speed_heading_rad, settings.blind_heading_rad
+    view = float(np.clip((hi - abs(error)) / (hi - lo), 0.0, 1.0))
+    speed = settings.max_speed_m_s * view * min(1.0, to_goal / settings.slow_radius_m)
+    speed = max(speed, 0.05 * view)  # creep to the goal rather than stall short of it
+    direction = way / np.linalg.norm(way)
+    c, s_ = math.cos(yaw), math.sin(yaw)
+    forward = c * direction[0] + s_ * direction[1]
+    leftward = -s_ * direction[0] + c * direction[1]
+    return np.array([speed * forward, speed * leftward, yaw_rate]), False
