@@ -25,6 +25,7 @@ test: $(VENV)/.installed
 ## bench: measured figures (speed, quality); slower than the tests
 bench: $(VENV)/.installed
 	$(PY) -m benchmarks.station_speed --out $(OUT)/bench
+	$(PY) -m benchmarks.grasp_speed --out $(OUT)/bench
 
 ## diagrams: redraw diagrams/ from the built systems
 diagrams: $(VENV)/.installed

@@ -1,0 +1,1 @@
+"""Pose estimators: every one outputs `pose` [x, y, yaw] and `covariance` [3 x 3, row-major]."""
