@@ -16,7 +16,7 @@ venv: $(VENV)/.installed
 
 ## run: the default mission, headless; outputs (metrics, replay) in $(OUT)/
 run: $(VENV)/.installed
-	$(PY) -m youbot_drake sim --scenario house_2022 --duration 10 --out $(OUT)/sim --record $(OUT)/sim/replay.html
+	$(VENV)/bin/youbot-drake sim --scenario house_2022 --duration 10 --out $(OUT)/sim --record $(OUT)/sim/replay.html
 
 ## test: every unit and integration test (CI runs this)
 test: $(VENV)/.installed
