@@ -81,3 +81,14 @@ def test_a_new_house_is_just_a_file():
     )
     assert s.house.walls[0].yaw_deg == 45 and s.house.size_m == 4
     assert s.house.objects == [] and s.robot_start.arm_deg[1] == pytest.approx(30.91)
+
+
+@pytest.mark.parametrize("name", __import__("youbot_drake.scenario", fromlist=["x"]).available_scenarios())
+def test_every_shipped_scenario_loads_and_builds(name):
+    from youbot_drake.evaluation.true_map import true_map
+    from youbot_drake.station import make_station
+
+    s = load_scenario(name)
+    make_station(s)
+    truth = true_map(s)
+    assert truth.reachable_free.sum() * truth.resolution_m**2 > 20.0  # m^2 of floor to explore
