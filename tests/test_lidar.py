@@ -1,0 +1,305 @@
+"""The Hokuyo lidar against geometry computed by hand from a small test house.
+
+The house: 12 x 12 m, four outer walls, a 3 m wall 2 m in front of the robot (past its ends
+the rays go further than the lidar's 5 m), one table (0.8 m across, top 0.185 m: above the 0.174 m scan
+plane) with a long object lying on it that overhangs the table's edge towards the robot (its
+underside, 0.185 m, is above the scan plane too, so the rays pass under it). The robot stands
+at a known pose facing that wall, its arm reaching down in front of the sensor through the
+scan plane: a sensor that saw the robot's own body would see the arm there.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.geometry import Role
+from pydrake.multibody.plant import AddMultibodyPlant
+from pydrake.systems.framework import DiagramBuilder
+
+from youbot_drake import youbot_model as ym
+from youbot_drake.scenario import parse_scenario
+from youbot_drake.sensors.lidar import HokuyoLidar, LidarSettings, add_lidar
+from youbot_drake.sensors.rendering import add_renderer
+from youbot_drake.station import add_world, set_start_pose
+
+BASE_XY, BASE_YAW_DEG = (-1.2, -0.4), 15.0
+TABLE_XY, TABLE_RADIUS = (-0.5, 1.8), 0.4
+FRONT_WALL_X = 1.0
+# The mount (YOUBOT.md): 0.23 m forward of the base centre.
+HOKUYO_FORWARD_M = 0.23
+# Arm reaching forward and down through the scan plane 5-12 cm in front of the sensor.
+ARM_DEG = [0.0, 68.75, 22.92, 34.38, 0.0]
+
+
+def _overhang():
+    """A 0.3 m bar on the table's edge nearest the sensor, pointing at it: half of it sticks out."""
+    sensor = _sensor_xy()
+    towards = (np.array(TABLE_XY) - sensor) / np.linalg.norm(np.array(TABLE_XY) - sensor)
+    center = np.array(TABLE_XY) - TABLE_RADIUS * towards
+    return center, towards
+
+
+def _sensor_xy():
+    yaw = math.radians(BASE_YAW_DEG)
+    return np.array(BASE_XY) + HOKUYO_FORWARD_M * np.array([math.cos(yaw), math.sin(yaw)])
+
+
+def _scenario_text():
+    center, towards = _overhang()
+    bar_yaw = math.degrees(math.atan2(towards[1], towards[0]))
+    return f"""
+name: lidar_test_house
+house:
+  size_m: 12.0
+  walls:
+  - {{name: north, center_xy: [0.0, 5.95], yaw_deg: 0, length_m: 12.0}}
+  - {{name: south, center_xy: [0.0, -5.95], yaw_deg: 0, length_m: 12.0}}
+  - {{name: east, center_xy: [5.95, 0.0], yaw_deg: 90, length_m: 12.0}}
+  - {{name: west, center_xy: [-5.95, 0.0], yaw_deg: 90, length_m: 12.0}}
+  - {{name: front, center_xy: [{FRONT_WALL_X}, 0.0], yaw_deg: 90, length_m: 3.0}}
+  tables:
+  - {{name: table, center_xy: [{TABLE_XY[0]}, {TABLE_XY[1]}], diameter_m: {2 * TABLE_RADIUS}, height_m: 0.185}}
+  objects:
+  - {{name: bar, table: table, shape: box, size_m: [0.3, 0.06, 0.05],
+     xyz_m: [{center[0]:.6f}, {center[1]:.6f}, 0.21], rpy_deg: [0, 0, {bar_yaw:.6f}]}}
+robot_start: {{xy_m: [{BASE_XY[0]}, {BASE_XY[1]}], yaw_deg: {BASE_YAW_DEG}, arm_deg: {ARM_DEG}}}
+"""
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return parse_scenario(_scenario_text())
+
+
+def _build(scenario, hide_robot=True):
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
+    youbot = add_world(plant, scenario)
+    plant.Finalize()
+    set_start_pose(plant, youbot, scenario)
+    if hide_robot:
+        lidar = add_lidar(builder, plant, scene_graph, youbot, LidarSettings())
+    else:  # what the lidar would see if the robot's body were in its renderer
+        add_renderer(scene_graph)
+        lidar = builder.AddSystem(HokuyoLidar(plant, youbot, LidarSettings()))
+        builder.Connect(scene_graph.get_query_output_port(), lidar.GetInputPort("query_object"))
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    lidar_context = lidar.GetMyMutableContextFromRoot(context)
+    lidar.ExecuteForcedEvents(lidar_context)
+    read = {name: lidar.GetOutputPort(name).Eval(lidar_context).copy()
+            for name in ("ranges", "angles", "hit", "points")}
+    return dict(diagram=diagram, plant=plant, scene_graph=scene_graph, youbot=youbot, lidar=lidar,
+                context=context, **read)
+
+
+@pytest.fixture(scope="module")
+def scan(scenario):
+    return _build(scenario)
+
+
+# ---------------------------------------------------------------------------------------
+# Ray casting by hand in the scan plane: walls are rectangles, tables circles.
+
+
+def _cross(a, b):
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def _ray_segment(origin, directions, p, q):
+    e = q - p
+    denom = _cross(directions, e)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = _cross(p - origin, e) / denom
+        s = _cross(p - origin, directions) / denom
+    return np.where((np.abs(denom) > 1e-12) & (t > 0) & (s >= 0) & (s <= 1), t, np.inf)
+
+
+def _ray_circle(origin, directions, center, radius):
+    oc = origin - center
+    b = directions @ oc
+    disc = b**2 - (oc @ oc - radius**2)
+    with np.errstate(invalid="ignore"):
+        t = -b - np.sqrt(disc)
+    return np.where((disc >= 0) & (t > 0), t, np.inf)
+
+
+def expected_ranges(scenario, angles_world):
+    origin = _sensor_xy()
+    d = np.stack([np.cos(angles_world), np.sin(angles_world)], axis=1)
+    best = np.full(len(angles_world), np.inf)
+    for w in scenario.house.walls:
+        c, s = math.cos(math.radians(w.yaw_deg)), math.sin(math.radians(w.yaw_deg))
+        along, across = np.array([c, s]) * w.length_m / 2, np.array([-s, c]) * w.thickness_m / 2
+        corners = [np.array(w.center_xy) + a + b for a, b in
+                   ((along, across), (-along, across), (-along, -across), (along, -across))]
+        for p, q in zip(corners, corners[1:] + corners[:1]):
+            best = np.minimum(best, _ray_segment(origin, d, p, q))
+    for t in scenario.house.tables:
+        best = np.minimum(best, _ray_circle(origin, d, np.array(t.center_xy), t.diameter_m / 2))
+    return best
+
+
+def grazing_the_table(angles_world, ranges):
+    """Rays that meet the table at more than 80 deg from its normal. The renderer draws the
+    cylinder as a 50-sided prism (up to 0.8 mm inside the circle): at grazing incidence that
+    moves a ray's range by up to 1 cm, or lets a ray tangent to the circle pass the prism."""
+    d = np.stack([np.cos(angles_world), np.sin(angles_world)], axis=1)
+    with np.errstate(invalid="ignore"):
+        p = _sensor_xy() + ranges[:, None] * d
+    normal = p - np.array(TABLE_XY)
+    on_table = np.abs(np.linalg.norm(normal, axis=1) - TABLE_RADIUS) < 1e-6
+    cos_incidence = np.abs(np.sum(normal * d, axis=1)) / TABLE_RADIUS
+    return on_table & (cos_incidence < math.cos(math.radians(80)))
+
+
+def assert_scan_matches(ranges, hit, angles_world, expected):
+    """Each ray: a return exactly when the hand-computed one is within 5 m, its range along the
+    ray within 5 mm of it; a ray grazing the table: if it returns, its point within 1 mm of the
+    circle. Rays ending within 5 mm of the 5 m limit may go either way."""
+    grazing = grazing_the_table(angles_world, expected)
+    assert grazing.sum() <= 3, "the exception is for the few rays tangent to the table"
+    within = expected <= 5.0
+    clear = (np.abs(expected - 5.0) > 0.005) & ~grazing
+    assert np.array_equal(hit[clear], within[clear]), np.flatnonzero(hit[clear] != within[clear])
+    both = hit & within & ~grazing
+    worst = np.max(np.abs(ranges[both] - expected[both]))
+    assert worst < 0.005, f"worst range error {worst * 1e3:.2f} mm"
+    touch = grazing & hit
+    xy = _sensor_xy()[:, None] + ranges[touch] * np.stack([np.cos(angles_world[touch]), np.sin(angles_world[touch])])
+    off = np.linalg.norm(xy - np.array(TABLE_XY)[:, None], axis=0) - TABLE_RADIUS
+    assert np.all(np.abs(off) < 0.001), off
+
+
+def to_world(points_flat):
+    """Sensor-frame points (the flattened 3 x N output) in the world, in the scan plane."""
+    p = points_flat.reshape(3, -1)
+    yaw = math.radians(BASE_YAW_DEG)
+    c, s = math.cos(yaw), math.sin(yaw)
+    return _sensor_xy()[:, None] + np.array([[c, -s], [s, c]]) @ p[:2]
+
+
+# ---------------------------------------------------------------------------------------
+
+
+def test_ports_and_shapes(scan):
+    lidar = scan["lidar"]
+    assert [lidar.get_input_port(i).get_name() for i in range(lidar.num_input_ports())] == ["query_object"]
+    sizes = {lidar.get_output_port(i).get_name(): lidar.get_output_port(i).size()
+             for i in range(lidar.num_output_ports())}
+    assert sizes == {"ranges": 512, "hit": 512, "points": 3 * 512, "angles": 512}
+    assert lidar.GetUniquePeriodicDiscreteUpdateAttribute().period_sec() == pytest.approx(0.05)
+
+
+def test_the_scan_plane_is_the_hokuyo_mount(scan):
+    plant = scan["plant"]
+    plant_context = plant.GetMyContextFromRoot(scan["context"])
+    X_WS = plant.GetFrameByName(ym.HOKUYO_FRAME, scan["youbot"]).CalcPoseInWorld(plant_context)
+    np.testing.assert_allclose(X_WS.translation(), [*_sensor_xy(), 0.174], atol=1e-9)
+
+
+def test_angles_follow_the_pinhole_model(scan):
+    width, fov = 256, math.radians(120)
+    fx = (width / 2) / math.tan(fov / 2)
+    cx = width / 2
+    u = np.arange(width)
+    strips = [math.radians(aim) - np.arctan((u - cx + 0.5) / fx) for aim in (-60.0, 60.0)]
+    expected = np.sort(np.concatenate(strips))
+    np.testing.assert_allclose(scan["angles"], expected, atol=1e-12)
+    steps = np.diff(scan["angles"])
+    assert np.all(steps > 0), "ordered from right to left"
+    # Not evenly spaced: on a strip's axis rays are 1/fx apart, at its edges cos^2(60 deg)/fx.
+    assert steps.max() / steps.min() > 3.5
+    # The first ray: the -60 deg strip's last pixel, half a pixel inside the image's edge.
+    assert scan["angles"][0] == pytest.approx(-math.radians(60) - math.atan((width / 2 - 0.5) / fx), abs=1e-12)
+
+
+def test_every_range_matches_the_hand_computed_geometry(scenario, scan):
+    angles_world = scan["angles"] + math.radians(BASE_YAW_DEG)
+    expected = expected_ranges(scenario, angles_world)
+    hit = scan["hit"] == 1.0
+    assert_scan_matches(scan["ranges"], hit, angles_world, expected)
+    # No return within 5 m: flagged, reported at the maximum range, no point.
+    missed = ~hit
+    assert missed.sum() > 20 and hit.sum() > 200, (missed.sum(), hit.sum())
+    np.testing.assert_array_equal(scan["ranges"][missed], 5.0)
+    assert np.all(np.isnan(scan["points"].reshape(3, -1)[:, missed]))
+
+
+def test_points_lie_along_the_rays(scan):
+    points = scan["points"].reshape(3, -1)
+    hit = scan["hit"] == 1.0
+    a, r = scan["angles"][hit], scan["ranges"][hit]
+    np.testing.assert_allclose(points[0, hit], r * np.cos(a), atol=1e-9)
+    np.testing.assert_allclose(points[1, hit], r * np.sin(a), atol=1e-9)
+    np.testing.assert_allclose(points[2, hit], 0.0, atol=1e-9)
+
+
+def test_the_table_is_a_circle_and_the_object_on_it_is_unseen(scan):
+    xy = to_world(scan["points"])[:, scan["hit"] == 1.0]
+    near = np.linalg.norm(xy - np.array(TABLE_XY)[:, None], axis=0) < TABLE_RADIUS + 0.2
+    assert near.sum() >= 20, near.sum()
+    x, y = xy[:, near]
+    # Algebraic circle fit: x^2 + y^2 + D x + E y + F = 0.
+    (D, E, F), *_ = np.linalg.lstsq(np.stack([x, y, np.ones_like(x)], axis=1), -(x**2 + y**2), rcond=None)
+    center = np.array([-D / 2, -E / 2])
+    radius = math.sqrt(center @ center - F)
+    np.testing.assert_allclose(center, TABLE_XY, atol=0.005)
+    assert radius == pytest.approx(TABLE_RADIUS, abs=0.005)
+    # The bar sticks 0.15 m out of the table towards the sensor; no ray stops under it.
+    bar_center, towards = _overhang()
+    rel = xy - bar_center[:, None]
+    along, across = towards @ rel, np.array([-towards[1], towards[0]]) @ rel
+    under_bar = (along > -0.15) & (along < -0.005) & (np.abs(across) < 0.03)
+    assert not under_bar.any()
+
+
+def test_the_arm_is_hidden(scenario, scan):
+    visible = _build(scenario, hide_robot=False)
+    blocked = (visible["hit"] == 1.0) & (visible["ranges"] < 0.3)
+    assert blocked.sum() >= 20, "the test's arm pose should cross the scan plane in front"
+    angles_world = scan["angles"][blocked] + math.radians(BASE_YAW_DEG)
+    expected = expected_ranges(scenario, angles_world)
+    assert_scan_matches(scan["ranges"][blocked], scan["hit"][blocked] == 1.0, angles_world, expected)
+    assert np.all(scan["ranges"][blocked] > 1.0), "the rays through the arm see the house"
+
+
+def test_hiding_keeps_the_robot_in_the_illustration(scan):
+    plant, inspector = scan["plant"], scan["scene_graph"].model_inspector()
+    geometries = [g for body in plant.GetBodyIndices(scan["youbot"])
+                  for g in inspector.GetGeometries(plant.GetBodyFrameIdOrThrow(body))]
+    assert all(inspector.GetPerceptionProperties(g) is None for g in geometries)
+    assert sum(inspector.GetIllustrationProperties(g) is not None for g in geometries) >= 10
+    # The world is still there for the sensors.
+    house = plant.GetBodyByName("house")
+    house_geometries = inspector.GetGeometries(plant.GetBodyFrameIdOrThrow(house.index()), Role.kPerception)
+    assert len(house_geometries) >= 5
+
+
+def test_default_settings_are_the_course_fast_hokuyo():
+    s = LidarSettings()
+    assert (s.pixels_per_strip, s.strip_fov_deg, sorted(s.strip_yaws_deg)) == (256, 120.0, [-60.0, 60.0])
+    assert (s.range_min_m, s.range_max_m, s.period_s, s.num_rays) == (0.01, 5.0, 0.05, 512)
+    assert s.problems() == []
+
+
+@pytest.mark.parametrize("field, value", [
+    ("pixels_per_strip", 0),
+    ("strip_fov_deg", 0.0),
+    ("strip_fov_deg", -10.0),
+    ("strip_fov_deg", 180.0),
+    ("strip_fov_deg", math.nan),
+    ("strip_yaws_deg", []),
+    ("strip_yaws_deg", [60.0, 270.0]),
+    ("range_min_m", 0.0),
+    ("range_min_m", -0.1),
+    ("range_max_m", 0.005),
+    ("range_max_m", math.inf),
+    ("period_s", 0.0),
+])
+def test_bad_settings_are_named(field, value):
+    settings = LidarSettings(**{field: value})
+    problems = settings.problems()
+    assert [p[0] for p in problems] == [field], problems
+    with pytest.raises(ValueError, match=field):  # before it looks at the plant
+        HokuyoLidar(None, None, settings)
