@@ -83,7 +83,7 @@ def test_odometry_slip_drifts_by_the_configured_amount():
     # so the x error after N steps has standard deviation r * slip * d * sqrt(N) / 2.
     expected = 0.05 * slip * 0.5 * math.sqrt(200) / 2
     assert 0.7 * expected < errors.std() < 1.3 * expected, (errors.std(), expected)
-    assert np.all(odometry_drift(0.0, 0) == 0.0)
+    np.testing.assert_allclose(odometry_drift(0.0, 0), 0.0, atol=1e-12)
 
 
 @pytest.fixture(scope="module")

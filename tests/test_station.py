@@ -53,7 +53,7 @@ def test_ports_are_named_model_dot_port(house):
     station = make_station(house)
     names = [station.get_input_port(i).get_name() for i in range(station.num_input_ports())]
     names += [station.get_output_port(i).get_name() for i in range(station.num_output_ports())]
-    models = ("youbot", "ground_truth", "gps", "compass", "beacons", "odometry")
+    models = ("youbot", "ground_truth", "hokuyo", "camera", "gps", "compass", "beacons", "odometry")
     assert all(n.split(".")[0] in models for n in names), names
     assert "youbot.drive_command" in names and "ground_truth.youbot_pose" in names
 

@@ -196,6 +196,7 @@ def test_hokuyo_and_camera_frames(model):
     base = plant.GetFrameByName(ym.BASE_LINK, youbot)
     hokuyo = plant.GetFrameByName(ym.HOKUYO_FRAME, youbot).CalcPoseInWorld(plant_context)
     np.testing.assert_allclose(hokuyo.translation(), [0.23, 0.0, 0.174], atol=1e-3)
+    np.testing.assert_allclose(hokuyo.translation()[:2], ym.HOKUYO_OFFSET_XY, atol=1e-9)  # the mapper's
     np.testing.assert_allclose(hokuyo.rotation().matrix(), np.eye(3), atol=1e-12)
     camera = plant.GetFrameByName(ym.CAMERA_FRAME, youbot)
     X_WC = camera.CalcPoseInWorld(plant_context)

@@ -21,6 +21,8 @@ from pydrake.multibody.parsing import ModelDirective, PackageMap
 from pydrake.multibody.plant import MultibodyPlantConfig
 
 from youbot_drake.sensors.beacons import BeaconSettings
+from youbot_drake.sensors.camera import CameraSettings
+from youbot_drake.sensors.lidar import LidarSettings
 from youbot_drake.sensors.odometry import OdometrySettings
 from youbot_drake.youbot_model import REST_POSE_DEG
 
@@ -125,6 +127,8 @@ class RobotStart:
 class Sensors:
     """The sensors' settings (the course's values by default)."""
 
+    lidar: LidarSettings = dc.field(default_factory=LidarSettings)
+    camera: CameraSettings = dc.field(default_factory=CameraSettings)
     beacons: BeaconSettings = dc.field(default_factory=BeaconSettings)
     odometry: OdometrySettings = dc.field(default_factory=OdometrySettings)
 
@@ -217,6 +221,10 @@ def _check_keys(data, schema, where: str, source: str) -> None:
     if schema is float:
         if isinstance(data, bool) or not isinstance(data, (int, float)):
             raise ScenarioError(f"{source}: {where}: expected a number, got {data!r}")
+        return
+    if schema is bool:
+        if not isinstance(data, bool):
+            raise ScenarioError(f"{source}: {where}: expected true or false, got {data!r}")
         return
     if schema is int:
         if isinstance(data, bool) or not isinstance(data, int):

@@ -11,7 +11,10 @@ Ports, named `{model}.{port}`:
 - what the robot's own encoders read: `youbot.arm_position_measured` [5],
   `youbot.gripper_opening_measured` [1], `youbot.camera_yaw_measured` [1];
 - the sensors (which of them the robot may read depends on the milestone):
-  `gps.position` [x, y, z], `compass.yaw` [1], `beacons.ranges` [n, NaN = not heard],
+  `hokuyo.ranges`, `hokuyo.angles`, `hokuyo.hit` [512], `hokuyo.points` [3 x 512] (sensors/lidar.py);
+  `camera.points` [3 x 32 x 32], `camera.color_image` (if colour is on), `camera.capture_count`,
+  `camera.capture_time`, with inputs `camera.view_angle` [rad] and `camera.capture`
+  (sensors/camera.py); `gps.position` [x, y, z], `compass.yaw` [1], `beacons.ranges` [n, NaN = not heard],
   `beacons.positions` [3 n], `odometry.pose` [x, y, yaw from the start],
   `odometry.wheel_angles` [4, with slip];
 - ground truth, for the evaluator, tests and visualisation only (never the autonomy):
@@ -44,6 +47,8 @@ from youbot_drake.driver import YoubotDriver, desired_state_mixer
 from youbot_drake.house import house_sdf, object_sdf, object_shape_collision_name
 from youbot_drake.scenario import Scenario, ScenarioError
 from youbot_drake.sensors.beacons import BeaconRangeSensor
+from youbot_drake.sensors.camera import add_camera
+from youbot_drake.sensors.lidar import add_lidar
 from youbot_drake.sensors.gps import gps_and_compass
 from youbot_drake.sensors.odometry import WheelOdometry
 
@@ -117,9 +122,16 @@ def sensor_seed(scenario: Scenario, sensor: str) -> np.random.SeedSequence:
     return np.random.SeedSequence([scenario.seed, zlib.crc32(sensor.encode())])
 
 
-def add_sensors(builder, plant, youbot, driver, scenario: Scenario) -> None:
-    """GPS, compass, beacons and odometry, with their ports exported."""
+def add_sensors(builder, plant, scene_graph, youbot, driver, scenario: Scenario) -> None:
+    """The lidar, the RGB-D camera, GPS, compass, beacons and odometry, with their ports exported."""
     settings = scenario.sensors
+    lidar = add_lidar(builder, plant, scene_graph, youbot, settings.lidar, name="hokuyo")
+    camera = add_camera(builder, plant, scene_graph, youbot, settings.camera, name="camera")
+    for port in ("view_angle", "capture"):
+        builder.ExportInput(camera.GetInputPort(port), f"camera.{port}")
+    camera_outputs = ["points", "capture_count", "capture_time"] + (["color_image"] if settings.camera.color else [])
+    for system, port in [(lidar, p) for p in ("ranges", "angles", "hit", "points")] + [(camera, p) for p in camera_outputs]:
+        builder.ExportOutput(system.GetOutputPort(port), f"{system.get_name()}.{port}")
     gps, compass = gps_and_compass(builder, plant, youbot)
     builder.ExportOutput(gps, "gps.position")
     builder.ExportOutput(compass, "compass.yaw")
@@ -167,7 +179,7 @@ def make_station(scenario: Scenario, meshcat=None):
 
     for port in ("drive_command", "arm_command", "gripper_command", "camera_yaw_command"):
         builder.ExportInput(driver.GetInputPort(port), f"youbot.{port}")
-    add_sensors(builder, plant, youbot, driver, scenario)
+    add_sensors(builder, plant, scene_graph, youbot, driver, scenario)
 
     fingers = _selector(plant, youbot, [ym.FINGER_LEFT, ym.FINGER_RIGHT]).sum(axis=0, keepdims=True)
     for name, matrix in (

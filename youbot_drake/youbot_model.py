@@ -39,6 +39,8 @@ ARM_BASE_FRAME = "arm_base"
 
 # Base-centre frame above the floor (m).
 BASE_HEIGHT_M = 0.096
+# Where the lidar sits on the base (m, base frame): the robot knows its own build.
+HOKUYO_OFFSET_XY = (0.23, 0.0)
 # The course's folded arm pose (deg), J0..J4.
 REST_POSE_DEG = (0.0, 30.91, 52.42, 72.68, 0.0)
 REST_POSE_RAD = tuple(np.radians(REST_POSE_DEG))

@@ -52,7 +52,7 @@ class BeaconRangeSensor(LeafSystem):
         self._ranges = self.DeclareDiscreteState(BasicVector(np.full(n, np.nan)))
         # Sampled when the simulation starts too, so the first control tick has a reading.
         self.DeclareInitializationUnrestrictedUpdateEvent(self._update)
-        self.DeclarePeriodicUnrestrictedUpdateEvent(settings.period_s, 0.0, self._update)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(settings.period_s, settings.period_s, self._update)
         self.DeclareVectorOutputPort(
             "ranges", n, self._calc_ranges, prerequisites_of_calc={self.discrete_state_ticket(self._ranges)}
         )
