@@ -1,8 +1,10 @@
 """The command line: `youbot-drake COMMAND ...` (also `python -m youbot_drake`).
 
 Commands:
-  sim   build the station for a scenario, drive a short scripted motion, write metrics
-        (and, with --record, a replay).
+  sim      build the station for a scenario, drive a short scripted motion, write metrics
+           (and, with --record, a replay).
+  explore  the robot explores the house on its own and maps it (milestone 1.i with GPS);
+           writes metrics.json, map.png, map.pgm + map.yaml (and, with --record, a replay).
 
 A user's mistake (bad scenario, unwritable output folder) prints one line and exits 2.
 """
@@ -92,6 +94,36 @@ def run_sim(args) -> dict:
     return metrics
 
 
+def run_explore(args) -> dict:
+    from youbot_drake.autonomy import LOCALIZATION_MILESTONE
+    from youbot_drake.runs.explore import ExploreOptions, run_exploration
+    from youbot_drake.visualization import make_meshcat
+
+    if args.localization not in LOCALIZATION_MILESTONE:
+        raise UsageError(f"--localization {args.localization}: expected one of {', '.join(LOCALIZATION_MILESTONE)}")
+    if args.max_sim_time <= 0:
+        raise UsageError(f"--max-sim-time {args.max_sim_time}: expected a positive number of seconds")
+    scenario = load_scenario(args.scenario)
+    out = _output_dir(args.out)
+    meshcat = make_meshcat() if (args.meshcat or args.record) else None
+    if args.meshcat:
+        print(f"Meshcat: {meshcat.web_url()}", flush=True)
+    print(f"exploring {scenario.name} with {args.localization} (milestone {LOCALIZATION_MILESTONE[args.localization]}), "
+          f"seed {args.seed}", flush=True)
+    options = ExploreOptions(localization=args.localization, seed=args.seed, max_sim_time_s=args.max_sim_time,
+                             record=args.record, meshcat=meshcat)
+    metrics = run_exploration(scenario, out, options)
+    if args.record:
+        Path(args.record).parent.mkdir(parents=True, exist_ok=True)
+        (out / "replay.html").replace(args.record)
+    print(f"{'finished' if metrics['finished'] else 'stopped at the time limit'} after {metrics['sim_time_s']:.1f} s "
+          f"simulated ({metrics['realtime_factor']:.1f}x real time): coverage {metrics['coverage']:.3f}, "
+          f"occupied precision {metrics['occupied_precision']:.3f} recall {metrics['occupied_recall']:.3f}, "
+          f"{metrics['path_length_m']:.1f} m driven, {metrics['collisions']} collisions")
+    print(f"wrote {out}/metrics.json, map.png, map.pgm, map.yaml")
+    return metrics
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="youbot-drake", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
@@ -103,6 +135,17 @@ def make_parser() -> argparse.ArgumentParser:
     sim.add_argument("--record", metavar="FILE.html", help="write a Meshcat replay that opens in a browser")
     sim.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
     sim.set_defaults(run=run_sim)
+
+    explore = commands.add_parser("explore", help="explore and map the house on its own")
+    explore.add_argument("--localization", default="gps", help="how the robot knows its pose: gps (1.i)")
+    explore.add_argument("--scenario", default="house_2022",
+                         help=f"a scenario name ({', '.join(available_scenarios())}) or a YAML file")
+    explore.add_argument("--out", default="out/explore", help="output folder (default out/explore)")
+    explore.add_argument("--seed", type=int, default=0, help="seeds the sensors' noise (default 0)")
+    explore.add_argument("--max-sim-time", type=float, default=600.0, help="simulated seconds at most (default 600)")
+    explore.add_argument("--record", metavar="FILE.html", help="write a Meshcat replay that opens in a browser")
+    explore.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
+    explore.set_defaults(run=run_explore)
     return parser
 
 

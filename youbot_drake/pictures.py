@@ -63,3 +63,40 @@ def save_house_plan(scenario: Scenario, path) -> None:
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
+
+
+def draw_grid(grid, ax) -> None:
+    """An occupancy grid as a picture: free white, occupied black, unknown grey."""
+    import numpy as np
+
+    image = np.full(grid.shape, 0.75)
+    image[grid.free()] = 1.0
+    image[grid.occupied()] = 0.0
+    x0, y0 = grid.lower_left_xy
+    size = grid.settings.size_m
+    ax.imshow(image, origin="lower", cmap="gray", vmin=0, vmax=1, extent=(x0, x0 + size, y0, y0 + size),
+              interpolation="nearest")
+
+
+def save_map_picture(grid, scenario: Scenario, true_path, estimated_path, path, title: str = "") -> None:
+    """The robot's map with the path it drove (true, and as it estimated it) and, faintly, the
+    true walls: what the course drew to show a milestone."""
+    fig, ax = plt.subplots(figsize=(7, 7), dpi=120)
+    draw_grid(grid, ax)
+    for w in scenario.house.walls:
+        rect = patches.Rectangle((-w.length_m / 2, -w.thickness_m / 2), w.length_m, w.thickness_m,
+                                 fill=False, edgecolor="#1971c2", linewidth=0.4, alpha=0.6)
+        rect.set_transform(Affine2D().rotate_deg(w.yaw_deg).translate(*w.center_xy) + ax.transData)
+        ax.add_patch(rect)
+    ax.plot(true_path[0], true_path[1], color="#e8590c", linewidth=1.0, label="driven (true)")
+    ax.plot(estimated_path[0], estimated_path[1], color="#1971c2", linewidth=0.8, linestyle="--",
+            label="driven (estimated)")
+    draw_robot(ax, true_path[0, 0], true_path[1, 0], true_path[2, 0], label="start")
+    ax.legend(loc="upper right", fontsize=7)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title or scenario.name, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)

@@ -1,0 +1,87 @@
+"""The robot's program as one Diagram, and which sensor ports each milestone lets it read.
+
+`make_autonomy(localization, ...)` builds estimator -> mapper -> mission state machine. Its
+input ports are named exactly like the station's sensor outputs they read (`hokuyo.ranges`,
+`gps.position`, ...) and its outputs like the station's command inputs
+(`youbot.drive_command`), so `connect_autonomy` wires the two by name, and
+`check_wiring` refuses any input the milestone does not allow (ground truth never is).
+"""
+
+from pydrake.systems.framework import DiagramBuilder
+
+from youbot_drake.estimation.gps import GpsPoseEstimator
+from youbot_drake.mapping.mapper import Mapper, MapperSettings
+from youbot_drake.mission.explore import ExploreSettings
+from youbot_drake.mission.state_machine import MissionStateMachine
+
+LIDAR = ("hokuyo.ranges", "hokuyo.angles", "hokuyo.hit", "hokuyo.points")
+ODOMETRY = ("odometry.pose", "odometry.wheel_angles")
+ENCODERS = ("youbot.arm_position_measured", "youbot.gripper_opening_measured", "youbot.camera_yaw_measured")
+BEACONS = ("beacons.ranges", "beacons.positions")
+CAMERA = ("camera.points", "camera.color_image", "camera.capture_count", "camera.capture_time")
+
+# MILESTONES.md: what the robot's software may read.
+ALLOWED_SENSORS = {
+    "1.i": {*LIDAR, "gps.position", "compass.yaw", *ODOMETRY, *ENCODERS},
+    "1.ii": {*LIDAR, *BEACONS, "compass.yaw", *ODOMETRY, *ENCODERS},
+    "1.iii": {*LIDAR, *BEACONS, "compass.yaw", *ODOMETRY, *ENCODERS},
+}
+LOCALIZATION_MILESTONE = {"gps": "1.i"}
+
+
+class WiringError(RuntimeError):
+    pass
+
+
+def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = MapperSettings(),
+                  explore: ExploreSettings = ExploreSettings(), center_xy=(0.0, 0.0)):
+    """The robot's program for a localization mode; see LOCALIZATION_MILESTONE for the modes."""
+    if localization not in LOCALIZATION_MILESTONE:
+        raise ValueError(f"unknown localization {localization!r} (expected one of: {', '.join(LOCALIZATION_MILESTONE)})")
+    builder = DiagramBuilder()
+    estimator = builder.AddNamedSystem("estimator", GpsPoseEstimator(period_s))
+    mapping = builder.AddNamedSystem("mapper", Mapper(period_s, center_xy, mapper))
+    mission = builder.AddNamedSystem("mission", MissionStateMachine(period_s, mapper.grid.resolution_m, explore))
+    builder.Connect(estimator.GetOutputPort("pose"), mapping.GetInputPort("pose"))
+    builder.Connect(estimator.GetOutputPort("pose"), mission.GetInputPort("pose"))
+    builder.Connect(mapping.GetOutputPort("grid"), mission.GetInputPort("grid"))
+    exported = set()
+    for system in (estimator, mapping, mission):
+        for i in range(system.num_input_ports()):
+            port = system.get_input_port(i)
+            if "." not in port.get_name() or builder.IsConnectedOrExported(port):
+                continue
+            name = port.get_name()
+            if name in exported:
+                builder.ConnectInput(name, port)
+            else:
+                builder.ExportInput(port, name)
+                exported.add(name)
+    builder.ExportOutput(estimator.GetOutputPort("pose"), "estimate.pose")
+    builder.ExportOutput(estimator.GetOutputPort("covariance"), "estimate.covariance")
+    builder.ExportOutput(mapping.GetOutputPort("grid"), "map.grid")
+    builder.ExportOutput(mission.GetOutputPort("youbot.drive_command"), "youbot.drive_command")
+    diagram = builder.Build()
+    diagram.set_name("autonomy")
+    return diagram
+
+
+def check_wiring(autonomy, milestone: str) -> None:
+    """Raises WiringError if the autonomy reads a port the milestone does not allow."""
+    allowed = ALLOWED_SENSORS[milestone]
+    for i in range(autonomy.num_input_ports()):
+        name = autonomy.get_input_port(i).get_name()
+        if name not in allowed:
+            raise WiringError(f"milestone {milestone} does not let the robot read {name!r}")
+
+
+def connect_autonomy(builder, station, autonomy, milestone: str) -> None:
+    """Wires the autonomy's inputs to the station's outputs of the same names, and back."""
+    check_wiring(autonomy, milestone)
+    for i in range(autonomy.num_input_ports()):
+        port = autonomy.get_input_port(i)
+        builder.Connect(station.GetOutputPort(port.get_name()), port)
+    for i in range(autonomy.num_output_ports()):
+        port = autonomy.get_output_port(i)
+        if station.HasInputPort(port.get_name()):
+            builder.Connect(port, station.GetInputPort(port.get_name()))

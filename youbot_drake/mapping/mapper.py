@@ -1,0 +1,63 @@
+"""The Mapper system: the occupancy grid, updated from each lidar scan at the estimated pose."""
+
+import dataclasses as dc
+import time
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from youbot_drake import ticks
+from youbot_drake.mapping.occupancy_grid import GridSettings, OccupancyGrid
+from youbot_drake.youbot_model import HOKUYO_OFFSET_XY
+
+
+@dc.dataclass
+class MapperSettings:
+    grid: GridSettings = dc.field(default_factory=GridSettings)
+    max_range_m: float = 5.0
+    # The robot stands on its footprint, so that floor is free (the lidar never sees it).
+    footprint_radius_m: float = 0.3
+
+
+def sensor_pose(base_pose) -> np.ndarray:
+    """The lidar's pose in the map from the base's (x, y, yaw)."""
+    x, y, yaw = base_pose
+    dx, dy = HOKUYO_OFFSET_XY
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([x + c * dx - s * dy, y + s * dx + c * dy, yaw])
+
+
+class Mapper(LeafSystem):
+    """Inputs `pose` [x, y, yaw] and the lidar's `hokuyo.ranges`, `hokuyo.angles`, `hokuyo.hit`.
+    Output `grid` (an OccupancyGrid, centred at `center_xy`), updated every control period."""
+
+    def __init__(self, period_s: float, center_xy=(0.0, 0.0), settings: MapperSettings = MapperSettings(),
+                 num_rays: int = 512):
+        super().__init__()
+        self._settings = settings
+        self._pose = self.DeclareVectorInputPort("pose", 3)
+        self._ranges = self.DeclareVectorInputPort("hokuyo.ranges", num_rays)
+        self._angles = self.DeclareVectorInputPort("hokuyo.angles", num_rays)
+        self._hit = self.DeclareVectorInputPort("hokuyo.hit", num_rays)
+        self._grid = self.DeclareAbstractState(AbstractValue.Make(OccupancyGrid(settings.grid, center_xy)))
+        self.update_seconds: list[float] = []  # wall time of each update, for the tick metrics
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, ticks.MAPPER_S, self._update)
+        self.DeclareAbstractOutputPort(
+            "grid", lambda: AbstractValue.Make(OccupancyGrid(settings.grid, center_xy)), self._calc_grid,
+            prerequisites_of_calc={self.abstract_state_ticket(self._grid)},
+        )
+
+    def _update(self, context, state):
+        start = time.perf_counter()
+        grid = state.get_mutable_abstract_state(self._grid).get_value()
+        pose = self._pose.Eval(context)
+        grid.update_scan(sensor_pose(pose), self._angles.Eval(context), self._ranges.Eval(context),
+                         self._hit.Eval(context) > 0.5, self._settings.max_range_m)
+        grid.clear_disc(pose[:2], self._settings.footprint_radius_m)
+        self.update_seconds.append(time.perf_counter() - start)
+
+    def _calc_grid(self, context, output):
+        # The grid itself, not a copy: an unrestricted update works on a copy of the state
+        # and replaces it, so the object handed out here never changes afterwards.
+        output.set_value(context.get_abstract_state(self._grid).get_value())

@@ -1,0 +1,1 @@
+"""Runs: the station, the robot's program and the evaluator together, with their outputs."""

@@ -1,0 +1,169 @@
+"""An exploration run: the station, the robot's program and the evaluator in one diagram.
+
+`run_exploration(...)` builds them, steps the simulation with progress reports until the
+mission says exploration is over (or the time limit), scores the map against the scenario's
+true map and writes the run's outputs: metrics.json, map.png (the map with the driven path),
+map.pgm + map.yaml (ROS map_server format) and, if asked, a Meshcat replay. Files are
+written into a scratch folder first and moved into place at the end, so a failed run leaves
+nothing half-written.
+"""
+
+import dataclasses as dc
+import json
+import math
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import VectorLogSink
+
+from youbot_drake import youbot_model as ym
+from youbot_drake.autonomy import LOCALIZATION_MILESTONE, connect_autonomy, make_autonomy
+from youbot_drake.evaluation.true_map import map_quality, true_map
+from youbot_drake.scenario import Scenario
+from youbot_drake.simulation import StationSimulation
+from youbot_drake.station import make_station
+
+
+@dc.dataclass
+class ExploreOptions:
+    localization: str = "gps"
+    seed: int = 0
+    max_sim_time_s: float = 600.0
+    progress_every_s: float = 10.0
+    record: str | None = None
+    meshcat: object = None  # a Meshcat to show the run live (or to record)
+    quiet: bool = False
+
+
+class RobotWallContacts:
+    """Counts the episodes in which the robot touches the house's walls or tables."""
+
+    def __init__(self, plant, inspector):
+        self._plant = plant
+        self._inspector = inspector
+        self._robot = set(plant.GetBodyIndices(plant.GetModelInstanceByName(ym.MODEL_NAME)))
+        self._house = set(plant.GetBodyIndices(plant.GetModelInstanceByName("house")))
+        self.episodes = 0
+        self._touching = False
+
+    def _body(self, geometry_id):
+        return self._plant.GetBodyFromFrameId(self._inspector.GetFrameId(geometry_id)).index()
+
+    def update(self, contact_results) -> None:
+        pairs = [{info.bodyA_index(), info.bodyB_index()}
+                 for info in map(contact_results.point_pair_contact_info, range(contact_results.num_point_pair_contacts()))]
+        for i in range(contact_results.num_hydroelastic_contacts()):
+            surface = contact_results.hydroelastic_contact_info(i).contact_surface()
+            pairs.append({self._body(surface.id_M()), self._body(surface.id_N())})
+        touching = any(pair & self._robot and pair & self._house for pair in pairs)
+        if touching and not self._touching:
+            self.episodes += 1
+        self._touching = touching
+
+
+def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> dict:
+    milestone = LOCALIZATION_MILESTONE[options.localization]
+    scenario.seed = options.seed
+    truth = true_map(scenario)
+    builder = DiagramBuilder()
+    station = builder.AddSystem(make_station(scenario, options.meshcat))
+    autonomy = builder.AddSystem(make_autonomy(options.localization, scenario.control_period_s))
+    connect_autonomy(builder, station, autonomy, milestone)
+    period = scenario.control_period_s
+    true_log = builder.AddSystem(VectorLogSink(3, publish_period=period))
+    estimate_log = builder.AddSystem(VectorLogSink(3, publish_period=period))
+    builder.Connect(station.GetOutputPort("ground_truth.youbot_pose"), true_log.get_input_port())
+    builder.Connect(autonomy.GetOutputPort("estimate.pose"), estimate_log.get_input_port())
+    sim = StationSimulation(builder.Build(), station, scenario)
+    replay = None
+    if options.record:
+        from youbot_drake.visualization import Replay
+
+        replay = Replay(station, options.meshcat)
+    mission_system = autonomy.GetSubsystemByName("mission")
+    mission_context = mission_system.GetMyContextFromRoot(sim.context)
+    autonomy_context = autonomy.GetMyContextFromRoot(sim.context)
+    contacts = RobotWallContacts(sim.plant, station.GetSubsystemByName("scene_graph").model_inspector())
+    contact_port = station.GetOutputPort("ground_truth.contact_results")
+
+    def grid():
+        return autonomy.GetOutputPort("map.grid").Eval(autonomy_context)
+
+    def on_step(sim):
+        contacts.update(contact_port.Eval(sim.station_context))
+
+    wall_start = time.perf_counter()
+    next_report = options.progress_every_s
+    while sim.time < options.max_sim_time_s - 1e-9:
+        sim.advance_to(min(sim.time + 1.0, options.max_sim_time_s), on_step)
+        mission = mission_system.mission(mission_context)
+        if not options.quiet and (sim.time >= next_report - 1e-9 or mission.finished):
+            next_report += options.progress_every_s
+            g = grid()
+            quality = map_quality(truth, g.free(), g.occupied())
+            print(f"  t {sim.time:6.1f} s  {mission.phase:20s} coverage {quality['coverage']:.3f}  "
+                  f"{sim.time / (time.perf_counter() - wall_start):5.1f}x real time", flush=True)
+        if mission.finished:
+            break
+    wall = time.perf_counter() - wall_start
+
+    mission = mission_system.mission(mission_context)
+    g = grid()
+    true_path = true_log.FindLog(sim.context).data()
+    estimated = estimate_log.FindLog(sim.context).data()
+    errors = np.linalg.norm(true_path[:2] - estimated[:2], axis=0)
+    ticks = _tick_seconds(autonomy, period)
+    metrics = {
+        "milestone": milestone,
+        "localization": options.localization,
+        "scenario": scenario.name,
+        "seed": options.seed,
+        "finished": bool(mission.finished),
+        "sim_time_s": sim.time,
+        "wall_time_s": wall,
+        "realtime_factor": sim.time / wall if wall > 0 else math.inf,
+        **map_quality(truth, g.free(), g.occupied()),
+        "path_length_m": float(np.sum(np.linalg.norm(np.diff(true_path[:2], axis=1), axis=0))),
+        "collisions": contacts.episodes,
+        "tick_ms_median": float(np.median(ticks) * 1e3),
+        "tick_ms_p95": float(np.percentile(ticks, 95) * 1e3),
+        "pose_rmse_m": float(np.sqrt(np.mean(errors**2))),
+        "plans": mission.explorer.plans,
+        "blacklisted_goals": len(mission.explorer.blacklist),
+        "phases": [[float(t), p] for t, p in mission.history],
+    }
+    _write_outputs(out, metrics, g, truth, scenario, true_path, estimated, replay)
+    return metrics
+
+
+def _tick_seconds(autonomy, period: float) -> np.ndarray:
+    """The autonomy's wall time per control period: estimator + mapper + mission."""
+    per_system = [getattr(autonomy.GetSubsystemByName(n), "update_seconds", []) for n in ("estimator", "mapper", "mission")]
+    n = min(len(s) for s in per_system if s) if any(per_system) else 0
+    total = np.zeros(n)
+    for s in per_system:
+        if s:
+            total += np.asarray(s[:n])
+    return total if n else np.zeros(1)
+
+
+def _write_outputs(out: Path, metrics, grid, truth, scenario, true_path, estimated, replay) -> None:
+    from youbot_drake.pictures import save_map_picture
+
+    out.mkdir(parents=True, exist_ok=True)
+    scratch = Path(tempfile.mkdtemp(prefix=".partial-", dir=out))
+    try:
+        (scratch / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+        grid.to_ros_map(scratch / "map")
+        save_map_picture(grid, scenario, true_path, estimated, scratch / "map.png",
+                         title=f"{scenario.name}, {metrics['localization']}: coverage {metrics['coverage']:.3f}")
+        if replay is not None:
+            replay.write(scratch / "replay.html")
+        for item in scratch.iterdir():
+            item.replace(out / item.name)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
