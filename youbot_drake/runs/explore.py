@@ -115,7 +115,9 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
     g = grid()
     true_path = true_log.FindLog(sim.context).data()
     estimated = estimate_log.FindLog(sim.context).data()
-    errors = np.linalg.norm(true_path[:2] - estimated[:2], axis=0)
+    # Both logs sample at the start of each control period, the estimator 1 ms after it
+    # (ticks.py): the estimate logged at period k + 1 is of the pose logged at period k.
+    errors = np.linalg.norm(true_path[:2, :-1] - estimated[:2, 1:], axis=0)
     ticks = _tick_seconds(autonomy, period)
     metrics = {
         "milestone": milestone,
