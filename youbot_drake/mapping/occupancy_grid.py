@@ -1,0 +1,430 @@
+"""The robot's occupancy grid: log-odds cells from lidar scans, the planner's costmap, and the
+ROS map_server file format.
+
+Conventions (the same as evaluation/true_map.py): the grid is a square of size_m centred at
+center_xy; `logodds` is a float32 array indexed [row = y, col = x]; cell (r, c) covers
+x in [x0 + c res, x0 + (c + 1) res), y in [y0 + r res, y0 + (r + 1) res), where (x0, y0) is the
+lower-left corner. Cells travel as integer (row, col) pairs in arrays of shape (..., 2), points
+as (x, y) in metres.
+
+A scan update is numpy array work: each ray is sampled every half cell, the samples' cells are
+gathered in one index array and each touched cell is updated once (a boolean scratch array
+removes duplicates faster than np.unique). About 0.75 ms for the course's 512 rays at 5 m on a
+16 m grid (benchmarks/planning_speed.py).
+"""
+
+# No `from __future__ import annotations`: yaml_load_typed reads GridSettings' real field types.
+
+import dataclasses as dc
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import yaml
+from scipy import ndimage
+
+# The costmap's soft cost near obstacles (see OccupancyGrid.costmap).
+SOFT_COST_WEIGHT = 2.0
+SOFT_COST_DECAY_M = 0.25
+# Beyond this many decay lengths of clearance the soft cost is 0 (it would be below 0.25 % of it).
+SOFT_COST_CUTOFF_DECAYS = 6.0
+
+# Rays are sampled at this step, in cells (the brief: at most half a cell).
+RAY_STEP_CELLS = 0.5
+
+# ROS map_server's trinary pixel values, as map_saver writes them.
+PGM_OCCUPIED, PGM_FREE, PGM_UNKNOWN = 0, 254, 205
+
+
+@dc.dataclass
+class GridSettings:
+    """The grid's geometry and its log-odds sensor model (log-odds are unitless: ln(p / (1 - p)))."""
+
+    resolution_m: float = 0.05
+    # 16 m holds the 15 m house when the grid is centred on the house (with GPS). A grid centred
+    # on the start pose (no position) must be twice the house's size to hold it wherever the
+    # robot starts; the costmap and the planner work on the explored part only.
+    size_m: float = 16.0
+    # Added once per scan to the cell a ray ends in (p = 0.70) ...
+    hit_logodds: float = 0.85
+    # ... and to every other cell a ray crosses (p = 0.40).
+    free_logodds: float = -0.4
+    # Clamps: a cell seen many times can still change its mind within a few scans.
+    min_logodds: float = -2.0
+    max_logodds: float = 3.5
+    # A cell is occupied above this, free below that, unknown in between (and at 0, never seen).
+    # One hit makes a cell occupied, one ray through it free.
+    occupied_above_logodds: float = 0.5
+    free_below_logodds: float = -0.3
+
+    @property
+    def cells_per_side(self) -> int:
+        return int(round(self.size_m / self.resolution_m))
+
+    def problems(self) -> list[tuple[str, str, object]]:
+        """(field, what was expected, what it got) for every unusable value; [] when all is well."""
+        out = []
+        if not (self.resolution_m > 0 and math.isfinite(self.resolution_m)):
+            out.append(("resolution_m", "a positive cell size in m", self.resolution_m))
+        elif not (self.size_m > 0 and abs(self.size_m / self.resolution_m - self.cells_per_side) < 1e-6):
+            out.append(("size_m", f"a positive whole number of cells of {self.resolution_m} m", self.size_m))
+        if not self.hit_logodds > 0:
+            out.append(("hit_logodds", "a positive increment", self.hit_logodds))
+        if not self.free_logodds < 0:
+            out.append(("free_logodds", "a negative increment", self.free_logodds))
+        if not (self.min_logodds <= self.free_below_logodds < self.occupied_above_logodds <= self.max_logodds):
+            out.append(("free_below_logodds", "min <= free_below < occupied_above <= max (log-odds)",
+                        (self.min_logodds, self.free_below_logodds, self.occupied_above_logodds,
+                         self.max_logodds)))
+        return out
+
+
+class OccupancyGrid:
+    """A log-odds occupancy grid; see the module for its conventions."""
+
+    def __init__(self, settings: GridSettings | None = None, center_xy=(0.0, 0.0)):
+        self.settings = settings = settings or GridSettings()
+        problems = settings.problems()
+        if problems:
+            raise ValueError("; ".join(f"grid settings.{f}: expected {e}, got {g!r}" for f, e, g in problems))
+        n = settings.cells_per_side
+        self.center_xy = (float(center_xy[0]), float(center_xy[1]))
+        half = settings.size_m / 2
+        self.lower_left_xy = (self.center_xy[0] - half, self.center_xy[1] - half)
+        self.logodds = np.zeros((n, n), dtype=np.float32)
+        # Scratch for update_scan: duplicate removal (all False between calls; one dummy cell
+        # past the end), and the ray samples' work arrays.
+        self._touched = np.zeros(n * n + 1, dtype=bool)
+        self._scratch = None
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.logodds.shape
+
+    @property
+    def resolution_m(self) -> float:
+        return self.settings.resolution_m
+
+    # --- cells and points ---
+
+    def world_to_cell(self, xy) -> np.ndarray:
+        """(row, col) of the cell holding each point (x, y); may lie outside the grid (see contains)."""
+        xy = np.asarray(xy, dtype=float)
+        res = self.settings.resolution_m
+        col = np.floor((xy[..., 0] - self.lower_left_xy[0]) / res)
+        row = np.floor((xy[..., 1] - self.lower_left_xy[1]) / res)
+        return np.stack([row, col], axis=-1).astype(np.int64)
+
+    def cell_to_world(self, cells) -> np.ndarray:
+        """(x, y) of each cell's centre."""
+        cells = np.asarray(cells, dtype=float)
+        res = self.settings.resolution_m
+        x = self.lower_left_xy[0] + (cells[..., 1] + 0.5) * res
+        y = self.lower_left_xy[1] + (cells[..., 0] + 0.5) * res
+        return np.stack([x, y], axis=-1)
+
+    def contains(self, cells) -> np.ndarray:
+        """True for each (row, col) inside the grid."""
+        cells = np.asarray(cells)
+        n_rows, n_cols = self.shape
+        return (cells[..., 0] >= 0) & (cells[..., 0] < n_rows) & (cells[..., 1] >= 0) & (cells[..., 1] < n_cols)
+
+    # --- updates ---
+
+    def update_scan(self, sensor_pose_xyyaw, angles, ranges, hit, max_range_m: float) -> None:
+        """Adds one lidar scan taken from the sensor's world pose (x, y, yaw).
+
+        angles [N] rad in the sensor frame, ranges [N] m, hit [N] (bool or 0/1): a hit ray marks
+        its end cell occupied and the cells before it free; a ray without a hit (or with a range
+        beyond max_range_m) clears free space up to max_range_m. Rays are cut where they leave
+        the grid. Each cell changes once per scan, however many rays cross it; a cell that one
+        ray ends in and another crosses counts as a hit.
+        """
+        x, y, yaw = (float(v) for v in sensor_pose_xyyaw)
+        angles = np.asarray(angles, dtype=float)
+        ranges = np.asarray(ranges, dtype=float)
+        if angles.size == 0:
+            return
+        res = self.settings.resolution_m
+        n_rows, n_cols = self.shape
+        with np.errstate(invalid="ignore"):
+            hit = np.asarray(hit).astype(bool) & np.isfinite(ranges) & (ranges <= max_range_m)
+        reach = np.where(hit, ranges, max_range_m) / res  # in cells
+        heading = yaw + angles
+        du, dv = np.cos(heading), np.sin(heading)
+        u0 = (x - self.lower_left_xy[0]) / res  # the sensor in cells from the lower-left corner
+        v0 = (y - self.lower_left_xy[1]) / res
+        t_in, t_out = _slab(u0, du, n_cols, v0, dv, n_rows)
+        t_end = np.minimum(reach, t_out)
+
+        # Every ray sampled at the same steps t; samples past a ray's end (or outside the grid)
+        # point at a dummy cell past the grid's last one. Buffers are reused: allocating these
+        # arrays afresh costs more than the arithmetic.
+        m = max(int(math.ceil(max(float(t_end.max()), 0.0) / RAY_STEP_CELLS)), 1)
+        t = np.arange(m, dtype=np.float32) * np.float32(RAY_STEP_CELLS)
+        u, v, beyond, cu, cv = self._buffers(angles.size, m)
+        np.multiply(du.astype(np.float32)[:, None], t, out=u)
+        np.add(u, np.float32(u0), out=u)
+        np.multiply(dv.astype(np.float32)[:, None], t, out=v)
+        np.add(v, np.float32(v0), out=v)
+        np.copyto(cu, u, casting="unsafe")
+        np.copyto(cv, v, casting="unsafe")
+        np.clip(cu, 0, n_cols - 1, out=cu)  # rounding at the grid's edge
+        np.clip(cv, 0, n_rows - 1, out=cv)
+        np.multiply(cv, n_cols, out=cv)
+        np.add(cv, cu, out=cv)
+        np.greater_equal(t, t_end.astype(np.float32)[:, None], out=beyond)
+        if np.any(t_in > 0):  # the sensor is outside the grid
+            beyond |= t < t_in.astype(np.float32)[:, None]
+        np.putmask(cv, beyond, n_rows * n_cols)
+        crossed = cv.reshape(-1)
+
+        hu = u0 + du[hit] * reach[hit]
+        hv = v0 + dv[hit] * reach[hit]
+        inside = (hu >= 0) & (hu < n_cols) & (hv >= 0) & (hv < n_rows)
+        ended = np.unique(hv[inside].astype(np.intp) * n_cols + hu[inside].astype(np.intp))
+
+        touched = self._touched
+        touched[crossed] = True
+        touched[-1] = False  # the dummy cell
+        touched[ended] = False
+        freed = np.flatnonzero(touched)
+        touched[freed] = False
+        s = self.settings
+        cells = self.logodds.reshape(-1)
+        cells[freed] = np.clip(cells[freed] + s.free_logodds, s.min_logodds, s.max_logodds)
+        cells[ended] = np.clip(cells[ended] + s.hit_logodds, s.min_logodds, s.max_logodds)
+
+    def _buffers(self, n_rays: int, n_steps: int):
+        size = n_rays * n_steps
+        if self._scratch is None or self._scratch[0].size < size:
+            self._scratch = (np.empty(size, np.float32), np.empty(size, np.float32), np.empty(size, bool),
+                             np.empty(size, np.int32), np.empty(size, np.int32))
+        return tuple(b[:size].reshape(n_rays, n_steps) for b in self._scratch)
+
+    def clear_disc(self, center_xy, radius_m: float) -> None:
+        """One free observation of every cell whose centre lies within radius_m of center_xy.
+
+        For the robot's own footprint: it stands there, so that floor is free, though the lidar
+        (0.23 m ahead of the base centre, blind behind) never sees it.
+        """
+        res = self.settings.resolution_m
+        lo = np.maximum(self.world_to_cell(np.asarray(center_xy, float) - radius_m), 0)
+        hi = np.minimum(self.world_to_cell(np.asarray(center_xy, float) + radius_m) + 1, self.shape)
+        if np.any(hi <= lo):
+            return
+        rows, cols = np.mgrid[lo[0]:hi[0], lo[1]:hi[1]]
+        centres = self.cell_to_world(np.stack([rows, cols], axis=-1))
+        inside = np.hypot(centres[..., 0] - center_xy[0], centres[..., 1] - center_xy[1]) <= radius_m
+        s = self.settings
+        block = self.logodds[lo[0]:hi[0], lo[1]:hi[1]]
+        block[inside] = np.clip(block[inside] + s.free_logodds, s.min_logodds, s.max_logodds)
+
+    # --- reading the map ---
+
+    def occupied(self) -> np.ndarray:
+        return self.logodds > self.settings.occupied_above_logodds
+
+    def free(self) -> np.ndarray:
+        return self.logodds < self.settings.free_below_logodds
+
+    def unknown(self) -> np.ndarray:
+        s = self.settings
+        return (self.logodds >= s.free_below_logodds) & (self.logodds <= s.occupied_above_logodds)
+
+    def costmap(self, robot_radius_m: float, soft_cost_weight: float = SOFT_COST_WEIGHT,
+                soft_cost_decay_m: float = SOFT_COST_DECAY_M) -> np.ndarray:
+        """The cost of driving a unit distance through each cell, for a round holonomic robot.
+
+        - np.inf (impassable; skimage's MCP skips such cells) where the robot's disc would touch
+          an occupied cell: the distance from the cell's centre to the nearest occupied cell's
+          centre is below robot_radius_m + resolution / 2 (the wall's surface may lie anywhere
+          in its cell, up to half a cell nearer than its centre);
+        - np.inf on every cell that is not known free: unknown cells (never seen, or seen both
+          ways) are not driven through, nor inflated. Frontier cells are free cells next to
+          unknown ones, so an exploration goal there stays reachable, and a path reaches the
+          unknown only at its end;
+        - elsewhere 1 + soft_cost_weight * exp(-clearance / soft_cost_decay_m), clearance being
+          how far the robot's disc is from the nearest occupied cell: 1 + weight at the edge of
+          the impassable band, close to 1 a metre from any wall, so paths keep off walls where
+          there is room; exactly 1 beyond SOFT_COST_CUTOFF_DECAYS decay lengths.
+        float64, the grid's shape. The distance transform runs on the known free cells' bounding
+        box, padded by the reach of the inflation and the soft cost (the result is the same as
+        over the whole grid), so its time follows the explored area, not the grid's size.
+        """
+        res = self.settings.resolution_m
+        free = self.free()
+        cost = np.full(self.shape, np.inf)
+        rows, cols = np.flatnonzero(free.any(axis=1)), np.flatnonzero(free.any(axis=0))
+        if rows.size == 0:
+            return cost
+        inflation_m = robot_radius_m + res / 2
+        cutoff_m = SOFT_COST_CUTOFF_DECAYS * soft_cost_decay_m
+        pad = int(math.ceil((inflation_m + cutoff_m) / res)) + 1
+        window = (slice(max(rows[0] - pad, 0), rows[-1] + pad + 1), slice(max(cols[0] - pad, 0), cols[-1] + pad + 1))
+        occupied = self.occupied()[window]
+        if occupied.any():
+            clearance = ndimage.distance_transform_edt(~occupied, sampling=res) - inflation_m
+        else:
+            clearance = np.full(occupied.shape, np.inf)
+        near = clearance <= cutoff_m
+        local = np.ones(occupied.shape)
+        local[near] += soft_cost_weight * np.exp(-np.maximum(clearance[near], 0.0) / soft_cost_decay_m)
+        local[(clearance < 0) | ~free[window]] = np.inf
+        cost[window] = local
+        return cost
+
+    # --- ROS map_server files ---
+
+    def to_ros_map(self, path_stem) -> tuple[Path, Path]:
+        """Writes path_stem.pgm and path_stem.yaml (map_server's trinary format); returns both paths.
+
+        Occupied 0, free 254, unknown 205; the image's top row is the grid's highest y; origin is
+        the lower-left corner of the lower-left cell, yaw 0.
+        """
+        stem = Path(path_stem)
+        stem.parent.mkdir(parents=True, exist_ok=True)
+        pgm, yml = stem.with_name(stem.name + ".pgm"), stem.with_name(stem.name + ".yaml")
+        image = np.full(self.shape, PGM_UNKNOWN, dtype=np.uint8)
+        image[self.free()] = PGM_FREE
+        image[self.occupied()] = PGM_OCCUPIED
+        n_rows, n_cols = self.shape
+        header = f"P5\n# youbot-drake occupancy grid\n{n_cols} {n_rows}\n255\n".encode()
+        pgm.write_bytes(header + np.flipud(image).tobytes())
+        yml.write_text(
+            f"image: {pgm.name}\n"
+            f"resolution: {self.settings.resolution_m!r}\n"
+            f"origin: [{self.lower_left_xy[0]!r}, {self.lower_left_xy[1]!r}, 0.0]\n"
+            "negate: 0\n"
+            "occupied_thresh: 0.65\n"
+            "free_thresh: 0.196\n"
+            "mode: trinary\n"
+        )
+        return pgm, yml
+
+    @classmethod
+    def from_ros_map(cls, path_stem, settings: GridSettings | None = None) -> "OccupancyGrid":
+        """Reads path_stem.yaml and its image (a square trinary map with yaw 0).
+
+        The grid takes the file's resolution and size and the rest of settings (defaults if
+        None); occupied cells get max_logodds, free cells min_logodds, unknown ones the middle of
+        the unknown band. A missing or malformed file raises ValueError naming the file.
+        """
+        stem = Path(path_stem)
+        yml = stem.with_name(stem.name + ".yaml")
+        meta = _read_map_yaml(yml)
+        image_path = Path(meta["image"])
+        if not image_path.is_absolute():
+            image_path = yml.parent / image_path
+        pixels = _read_pgm(image_path)
+        n_rows, n_cols = pixels.shape
+        if n_rows != n_cols:
+            raise ValueError(f"{image_path}: expected a square map, got {n_cols} x {n_rows} pixels")
+        occupancy = (255.0 - pixels) / 255.0
+        if meta["negate"]:
+            occupancy = 1.0 - occupancy
+        res = meta["resolution"]
+        base = settings or GridSettings()
+        grid_settings = dc.replace(base, resolution_m=res, size_m=n_cols * res)
+        origin = meta["origin"]
+        grid = cls(grid_settings, (origin[0] + n_cols * res / 2, origin[1] + n_rows * res / 2))
+        s = grid.settings
+        values = np.full(pixels.shape, (s.free_below_logodds + s.occupied_above_logodds) / 2, np.float32)
+        values[occupancy > meta["occupied_thresh"]] = s.max_logodds
+        values[occupancy < meta["free_thresh"]] = s.min_logodds
+        grid.logodds[:] = np.flipud(values)
+        return grid
+
+
+def _slab(u0: float, du: np.ndarray, n_cols: int, v0: float, dv: np.ndarray, n_rows: int):
+    """Each ray's parameter interval [t_in, t_out) inside the grid [0, n_cols) x [0, n_rows),
+    for rays from (u0, v0) along (du, dv) (cells); t_in = 0 when the sensor is inside."""
+    t_in = np.zeros_like(du)
+    t_out = np.full_like(du, np.inf)
+    for o, d, n in ((u0, du, n_cols), (v0, dv, n_rows)):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ta, tb = (0.0 - o) / d, (n - o) / d
+        lo, hi = np.minimum(ta, tb), np.maximum(ta, tb)
+        parallel = d == 0  # inside the band for ever, or never
+        lo[parallel], hi[parallel] = (-np.inf, np.inf) if 0 <= o < n else (np.inf, -np.inf)
+        t_in = np.maximum(t_in, lo)
+        t_out = np.minimum(t_out, hi)
+    return t_in, np.maximum(t_out, t_in)
+
+
+def _read_map_yaml(path: Path) -> dict:
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ValueError(f"{path}: no such map file") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise ValueError(f"{path}: cannot read the map file ({e})") from None
+    try:
+        meta = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise ValueError(f"{path}: not valid YAML ({e})") from None
+    if not isinstance(meta, dict):
+        raise ValueError(f"{path}: expected a mapping with keys image, resolution and origin, got {meta!r}")
+    missing = [k for k in ("image", "resolution", "origin") if k not in meta]
+    if missing:
+        raise ValueError(f"{path}: missing key(s) {', '.join(missing)}")
+    out = {"image": meta["image"]}
+    if not isinstance(meta["image"], str) or not meta["image"]:
+        raise ValueError(f"{path}: image: expected the image's file name, got {meta['image']!r}")
+    out["resolution"] = _number(path, meta, "resolution", lambda v: v > 0, "a positive cell size in m")
+    origin = meta["origin"]
+    if not (isinstance(origin, list) and len(origin) == 3
+            and all(isinstance(v, (int, float)) and math.isfinite(v) for v in origin)):
+        raise ValueError(f"{path}: origin: expected [x, y, yaw] (three numbers), got {origin!r}")
+    if origin[2] != 0:
+        raise ValueError(f"{path}: origin: expected yaw 0 (rotated maps are not supported), got {origin[2]!r}")
+    out["origin"] = [float(v) for v in origin]
+    out["negate"] = meta.get("negate", 0)
+    if out["negate"] not in (0, 1):
+        raise ValueError(f"{path}: negate: expected 0 or 1, got {out['negate']!r}")
+    out["occupied_thresh"] = _number(path, meta, "occupied_thresh", lambda v: 0 <= v <= 1,
+                                     "a probability in [0, 1]", 0.65)
+    out["free_thresh"] = _number(path, meta, "free_thresh", lambda v: 0 <= v <= out["occupied_thresh"],
+                                 "a probability in [0, occupied_thresh]", 0.196)
+    mode = meta.get("mode", "trinary")
+    if mode != "trinary":
+        raise ValueError(f"{path}: mode: expected 'trinary' (the only mode read), got {mode!r}")
+    return out
+
+
+def _number(path: Path, meta: dict, key: str, ok, expected: str, default=None) -> float:
+    value = meta.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not ok(value):
+        raise ValueError(f"{path}: {key}: expected {expected}, got {value!r}")
+    return float(value)
+
+
+# Binary PGM: "P5", width, height, maxval, separated by whitespace or comments, then one
+# whitespace byte and the pixels, row by row from the top.
+_SEP = rb"(?:\s|#[^\n]*\n)+"
+_PGM_HEADER = re.compile(rb"P5" + _SEP + rb"(\d+)" + _SEP + rb"(\d+)" + _SEP + rb"(\d+)\s")
+
+
+def _read_pgm(path: Path) -> np.ndarray:
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise ValueError(f"{path}: no such map image") from None
+    except OSError as e:
+        raise ValueError(f"{path}: cannot read the map image ({e})") from None
+    if not data.startswith(b"P5"):
+        raise ValueError(f"{path}: not a binary PGM image (expected it to start with 'P5')")
+    header = _PGM_HEADER.match(data)
+    if header is None:
+        raise ValueError(f"{path}: unreadable PGM header (expected 'P5 width height maxval')")
+    width, height, maxval = (int(g) for g in header.groups())
+    if width < 1 or height < 1:
+        raise ValueError(f"{path}: expected a positive image size, got {width} x {height}")
+    if not 1 <= maxval <= 255:
+        raise ValueError(f"{path}: expected 8-bit pixels (maxval 1..255), got maxval {maxval}")
+    body = data[header.end():]
+    if len(body) < width * height:
+        raise ValueError(f"{path}: truncated: expected {width * height} bytes of pixels, found {len(body)}")
+    pixels = np.frombuffer(body, dtype=np.uint8, count=width * height).reshape(height, width)
+    return pixels.astype(float) * (255.0 / maxval)
