@@ -29,11 +29,19 @@ def test_walls_and_tables_are_occupied_objects_and_doorways_are_not(truth):
 
 def test_perfect_map_scores_one_and_thick_walls_lose_precision(truth):
     perfect = map_quality(truth, truth.reachable_free, truth.surface)
-    assert perfect == {"coverage": 1.0, "occupied_precision": 1.0, "occupied_recall": 1.0}
+    assert perfect == {"coverage": 1.0, "coverage_strict": 1.0, "occupied_precision": 1.0, "occupied_recall": 1.0}
     thick = ndimage.binary_dilation(truth.occupied, iterations=3)
     blurred = map_quality(truth, truth.reachable_free & ~thick, thick)
     assert blurred["occupied_precision"] < 0.8 and blurred["occupied_recall"] == 1.0
-    assert blurred["coverage"] < 1.0
+    assert blurred["coverage"] < 1.0 and blurred["coverage_strict"] < blurred["coverage"]
+
+
+def test_coverage_forgives_one_cell_beside_a_wall_and_no_more(truth):
+    beside = ndimage.binary_dilation(truth.occupied, structure=np.ones((3, 3), bool))
+    one_cell = map_quality(truth, truth.reachable_free & ~beside, truth.surface)
+    assert one_cell["coverage"] == 1.0 and one_cell["coverage_strict"] < 1.0
+    two_cells = ndimage.binary_dilation(truth.occupied, iterations=2)
+    assert map_quality(truth, truth.reachable_free & ~two_cells, truth.surface)["coverage"] < 1.0
 
 
 def test_a_missing_wall_loses_recall_and_half_a_house_loses_coverage(truth):

@@ -56,16 +56,21 @@ def true_map(scenario: Scenario, center_xy=(0.0, 0.0), size_m: float = 16.0, res
 
 
 def map_quality(truth: TrueMap, known_free: np.ndarray, known_occupied: np.ndarray) -> dict:
-    """Coverage of the reachable free area, and occupied precision/recall with one-cell tolerance."""
+    """Coverage of the reachable free area, and occupied precision/recall, all with a one-cell
+    tolerance: at 5 cm a wall's face may lie anywhere in the cell beside it, so a free cell
+    touching an obstacle's cell may rightly be mapped either way. `coverage_strict` counts
+    those cells too."""
     near = np.ones((3, 3), bool)
     reachable = truth.reachable_free
-    coverage = float((known_free & reachable).sum() / reachable.sum())
     true_near = ndimage.binary_dilation(truth.occupied, structure=near)
+    clear = reachable & ~true_near
+    coverage = float((known_free & clear).sum() / clear.sum())
     mapped_near = ndimage.binary_dilation(known_occupied, structure=near)
     mapped = known_occupied.sum()
     surface = truth.surface
     return {
         "coverage": coverage,
+        "coverage_strict": float((known_free & reachable).sum() / reachable.sum()),
         "occupied_precision": float((known_occupied & true_near).sum() / mapped) if mapped else 0.0,
         "occupied_recall": float((surface & mapped_near).sum() / surface.sum()),
     }
