@@ -1,5 +1,6 @@
 """The occupancy grid: scans against known walls, clamps, the costmap, ROS map files."""
 
+import copy
 import math
 
 import numpy as np
@@ -240,3 +241,16 @@ def test_bad_settings_are_refused_with_the_field_named():
         OccupancyGrid(GridSettings(resolution_m=0.05, size_m=16.01))
     with pytest.raises(ValueError, match="free_logodds"):
         OccupancyGrid(GridSettings(free_logodds=0.3))
+
+
+def test_a_copy_is_independent_and_leaves_the_scratch_behind():
+    # Drake clones abstract state with deepcopy at every update: a copy must be cheap and whole.
+    grid = small_grid()
+    scan = wall_scan()
+    grid.update_scan(*scan, 5.0)
+    twin = copy.deepcopy(grid)
+    assert twin._scratch is None and twin.logodds is not grid.logodds
+    for g in (grid, twin):
+        g.update_scan(*scan, 5.0)
+    np.testing.assert_array_equal(twin.logodds, grid.logodds)
+    assert not twin._touched.any()

@@ -98,6 +98,17 @@ class OccupancyGrid:
         self._touched = np.zeros(n * n + 1, dtype=bool)
         self._scratch = None
 
+    # Copies (Drake clones abstract state with deepcopy every update) leave the scratch behind.
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        del state["_touched"], state["_scratch"]
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._touched = np.zeros(self.logodds.size + 1, dtype=bool)
+        self._scratch = None
+
     @property
     def shape(self) -> tuple[int, int]:
         return self.logodds.shape
