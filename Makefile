@@ -26,6 +26,9 @@ test: $(VENV)/.installed
 bench: $(VENV)/.installed
 	$(PY) -m benchmarks.station_speed --out $(OUT)/bench
 	$(PY) -m benchmarks.grasp_speed --out $(OUT)/bench
+	$(PY) -m benchmarks.sensor_speed --out $(OUT)/bench
+	$(PY) -m benchmarks.planning_speed --out $(OUT)/bench
+	$(PY) -m benchmarks.exploration --localization gps --out $(OUT)/bench
 
 ## diagrams: redraw diagrams/ from the built systems
 diagrams: $(VENV)/.installed

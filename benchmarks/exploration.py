@@ -1,0 +1,63 @@
+"""Exploration benchmark (milestone 1.i and, as they come, 1.ii-1.iii): full runs, measured.
+
+    python -m benchmarks.exploration [--localization gps] [--seeds 0 1 2] [--scenarios house_2022 house_diagonal]
+
+Each run is `youbot-drake explore` (runs/explore.py) to completion or the time limit; the
+table compares every figure with the issue's targets and the whole report goes to
+out/bench/exploration_<localization>.json.
+"""
+
+import argparse
+import json
+import statistics
+from pathlib import Path
+
+from youbot_drake.runs.explore import ExploreOptions, run_exploration
+from youbot_drake.scenario import load_scenario
+
+TARGETS = {  # (metric, test, target): the navigation issue's, for 1.i with GPS
+    "gps": [("finished", lambda v: v is True, "true"), ("coverage", lambda v: v >= 0.99, ">= 0.99"),
+            ("occupied_precision", lambda v: v >= 0.95, ">= 0.95"), ("occupied_recall", lambda v: v >= 0.95, ">= 0.95"),
+            ("collisions", lambda v: v == 0, "0"), ("sim_time_s", lambda v: v <= 180, "<= 180"),
+            ("tick_ms_median", lambda v: v < 5, "< 5"), ("realtime_factor", lambda v: v >= 5, ">= 5")],
+}
+COLUMNS = ["finished", "sim_time_s", "coverage", "coverage_strict", "occupied_precision", "occupied_recall",
+           "collisions", "path_length_m", "tick_ms_median", "tick_ms_p95", "realtime_factor", "pose_rmse_m"]
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--localization", default="gps")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--scenarios", nargs="+", default=["house_2022", "house_diagonal"])
+    parser.add_argument("--max-sim-time", type=float, default=400.0)
+    parser.add_argument("--out", default="out/bench")
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    runs = []
+    for name in args.scenarios:
+        seeds = args.seeds if name == args.scenarios[0] else args.seeds[:1]
+        for seed in seeds:
+            print(f"{name}, seed {seed}:", flush=True)
+            run_out = out / f"exploration_{args.localization}" / f"{name}_seed{seed}"
+            metrics = run_exploration(load_scenario(name), run_out, ExploreOptions(
+                localization=args.localization, seed=seed, max_sim_time_s=args.max_sim_time, progress_every_s=30))
+            runs.append(metrics)
+    print(f"\nexploration with {args.localization} (targets: "
+          + ", ".join(f"{m} {t}" for m, _, t in TARGETS.get(args.localization, [])) + ")")
+    print("scenario        seed " + " ".join(f"{c[:12]:>12s}" for c in COLUMNS))
+    for m in runs:
+        cells = [f"{m[c]!s:>12s}" if isinstance(m[c], bool) else f"{m[c]:12.3f}" for c in COLUMNS]
+        print(f"{m['scenario']:15s} {m['seed']:4d} " + " ".join(cells))
+    misses = [(m["scenario"], m["seed"], metric) for m in runs for metric, ok, _ in TARGETS.get(args.localization, [])
+              if not ok(m[metric])]
+    print("all targets met" if not misses else "missed: " + "; ".join(f"{s} seed {d}: {k}" for s, d, k in misses))
+    summary = {c: statistics.median(float(m[c]) for m in runs) for c in COLUMNS}
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / f"exploration_{args.localization}.json"
+    path.write_text(json.dumps({"runs": runs, "median": summary, "missed": misses}, indent=2) + "\n")
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
