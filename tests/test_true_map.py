@@ -59,3 +59,15 @@ def test_start_outside_the_map_is_refused():
     s = parse_scenario("house: {size_m: 6}\nrobot_start: {xy_m: [2.5, 0]}\n")
     with pytest.raises(ValueError, match="not on free floor"):
         true_map(s, size_m=4)
+
+
+def test_a_room_behind_a_gap_narrower_than_the_robot_is_not_reachable():
+    # A wall across a 6 m house, with a 0.5 m gap at one end: the cells connect, the robot can't pass.
+    s = parse_scenario("house: {size_m: 6, walls: [{name: W, center_xy: [0.25, 0], length_m: 5.5}]}\n"
+                       "robot_start: {xy_m: [0, -1.5]}\n")
+    truth = true_map(s, size_m=7)
+    assert truth.reachable_free[cell(truth, 0.0, -1.5)]
+    assert not truth.reachable_free[cell(truth, 0.0, 1.5)]
+    wide = parse_scenario("house: {size_m: 6, walls: [{name: W, center_xy: [0.75, 0], length_m: 4.5}]}\n"
+                          "robot_start: {xy_m: [0, -1.5]}\n")
+    assert true_map(wide, size_m=7).reachable_free[cell(truth, 0.0, 1.5)]

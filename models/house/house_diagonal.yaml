@@ -15,7 +15,7 @@ house:
   - {name: Diagonal, center_xy: [0.0, 1.0], yaw_deg: 35, length_m: 5.0}
   - {name: NorthEastRoom, center_xy: [4.0, 3.0], yaw_deg: 0, length_m: 6.9}
   - {name: SouthRoom, center_xy: [1.5, -3.0], yaw_deg: 0, length_m: 6.0}
-  - {name: NorthStub, center_xy: [1.5, 5.6], yaw_deg: 90, length_m: 3.6}
+  - {name: NorthStub, center_xy: [1.5, 6.15], yaw_deg: 90, length_m: 2.5}
   tables:
   - {name: Table1, center_xy: [2.5, -5.5], role: easy}
   - {name: Table2, center_xy: [5.0, -5.5], role: hard}

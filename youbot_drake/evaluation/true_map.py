@@ -14,12 +14,14 @@ from scipy import ndimage
 from youbot_drake.scenario import Scenario
 
 SCAN_PLANE_HEIGHT_M = 0.174
+# The youBot's circumscribed radius (0.58 x 0.38 m chassis): where it can turn, it can go.
+ROBOT_RADIUS_M = 0.345
 
 
 @dc.dataclass
 class TrueMap:
     occupied: np.ndarray  # bool [rows, cols]: an obstacle stands on the cell's centre
-    reachable_free: np.ndarray  # bool: free cells connected to the robot's start
+    reachable_free: np.ndarray  # bool: the floor the robot's footprint can sweep from its start
     lower_left_xy: tuple[float, float]
     resolution_m: float
 
@@ -38,7 +40,10 @@ def cell_centres(center_xy, size_m: float, resolution_m: float):
     return np.meshgrid(xs, ys), (x0, y0)
 
 
-def true_map(scenario: Scenario, center_xy=(0.0, 0.0), size_m: float = 16.0, resolution_m: float = 0.05) -> TrueMap:
+def true_map(scenario: Scenario, center_xy=(0.0, 0.0), size_m: float = 16.0, resolution_m: float = 0.05,
+             robot_radius_m: float = ROBOT_RADIUS_M) -> TrueMap:
+    """The true map; its reachable floor is what a disc of robot_radius_m sweeps from the start
+    (a room behind a gap narrower than the robot is not reachable, though cells connect)."""
     (x, y), lower_left = cell_centres(center_xy, size_m, resolution_m)
     occupied = np.zeros(x.shape, dtype=bool)
     for thing in [*scenario.house.walls, *scenario.house.tables]:
@@ -46,13 +51,20 @@ def true_map(scenario: Scenario, center_xy=(0.0, 0.0), size_m: float = 16.0, res
             occupied |= thing.contains(x, y)
     half = scenario.house.size_m / 2
     inside = (np.abs(x) < half) & (np.abs(y) < half)
-    labels, _ = ndimage.label(~occupied & inside)
+    floor = ~occupied & inside
     start = scenario.robot_start.xy_m
     r = int((start[1] - lower_left[1]) / resolution_m)
     c = int((start[0] - lower_left[0]) / resolution_m)
-    if not (0 <= r < x.shape[0] and 0 <= c < x.shape[1]) or labels[r, c] == 0:
+    if not (0 <= r < x.shape[0] and 0 <= c < x.shape[1]) or not floor[r, c]:
         raise ValueError(f"scenario {scenario.name!r}: the robot's start {start} is not on free floor of the map")
-    return TrueMap(occupied, labels == labels[r, c], lower_left, resolution_m)
+    # Where the robot's centre can be (clear of obstacles by its radius), connected to the start
+    # (which is clear: the scenario loader checks the chassis), then the floor its disc sweeps.
+    clear = ndimage.distance_transform_edt(floor, sampling=resolution_m) > robot_radius_m
+    clear[r, c] = True
+    labels, _ = ndimage.label(clear)
+    centres = labels == labels[r, c]
+    swept = ndimage.distance_transform_edt(~centres, sampling=resolution_m) <= robot_radius_m
+    return TrueMap(occupied, swept & floor, lower_left, resolution_m)
 
 
 def map_quality(truth: TrueMap, known_free: np.ndarray, known_occupied: np.ndarray) -> dict:

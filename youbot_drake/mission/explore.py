@@ -17,12 +17,21 @@ from youbot_drake.planning.grid_planner import Blacklist, ExplorationSettings, n
 from youbot_drake.planning.smoothing import smooth_path, waypoints_to_world
 
 
+def _planner_settings() -> ExplorationSettings:
+    # 5 cm more than the chassis' circumscribed radius (0.345 m): the course's doorways and
+    # corridors are 1.9-2 m wide and there is room around every table, so it costs no route.
+    return ExplorationSettings(robot_radius_m=0.40)
+
+
 @dc.dataclass
 class ExploreSettings:
-    planner: ExplorationSettings = dc.field(default_factory=ExplorationSettings)
+    planner: ExplorationSettings = dc.field(default_factory=_planner_settings)
     follower: FollowerSettings = dc.field(default_factory=FollowerSettings)
     # Replan this often (s): the map grows as the robot drives, and frontiers close.
     replan_period_s: float = 1.0
+    # Smoothed segments keep this much more clearance (m) than the planner's radius where they
+    # can: the follower cuts corners a little, and a shortcut hugs the corners it cuts.
+    smoothing_margin_m: float = 0.1
     # A goal is given up when the robot has not come this much closer to it ...
     stuck_progress_m: float = 0.15
     # ... for this long (s).
@@ -65,7 +74,10 @@ class Explorer:
         if goal is None:
             self.goal_cell = None
             return False
-        cells = smooth_path(goal.path, np.isfinite(goal.costmap))
+        p = self.settings.planner
+        # The costmap's soft cost falls with clearance: below this cost, clearance > the margin.
+        roomy = 1.0 + p.soft_cost_weight * np.exp(-self.settings.smoothing_margin_m / p.soft_cost_decay_m)
+        cells = smooth_path(goal.path, goal.costmap <= roomy)
         waypoints = waypoints_to_world(cells, grid)
         waypoints[0] = pose[:2]  # start from where the robot is, not its cell's centre
         if self.goal_xy is None or np.linalg.norm(goal.xy - self.goal_xy) > 0.5:

@@ -15,7 +15,7 @@ import numpy as np
 @dc.dataclass(frozen=True)
 class FollowerSettings:
     max_speed_m_s: float = 0.5
-    lookahead_m: float = 0.45
+    lookahead_m: float = 0.35
     goal_tolerance_m: float = 0.12
     # Slow down within this distance of the path's end (m).
     slow_radius_m: float = 0.6

@@ -48,12 +48,13 @@ class RobotWallContacts:
         self._robot = set(plant.GetBodyIndices(plant.GetModelInstanceByName(ym.MODEL_NAME)))
         self._house = set(plant.GetBodyIndices(plant.GetModelInstanceByName("house")))
         self.episodes = 0
+        self.starts: list[float] = []  # when each episode began (s)
         self._touching = False
 
     def _body(self, geometry_id):
         return self._plant.GetBodyFromFrameId(self._inspector.GetFrameId(geometry_id)).index()
 
-    def update(self, contact_results) -> None:
+    def update(self, contact_results, t: float) -> None:
         pairs = [{info.bodyA_index(), info.bodyB_index()}
                  for info in map(contact_results.point_pair_contact_info, range(contact_results.num_point_pair_contacts()))]
         for i in range(contact_results.num_hydroelastic_contacts()):
@@ -62,6 +63,7 @@ class RobotWallContacts:
         touching = any(pair & self._robot and pair & self._house for pair in pairs)
         if touching and not self._touching:
             self.episodes += 1
+            self.starts.append(t)
         self._touching = touching
 
 
@@ -94,7 +96,7 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
         return autonomy.GetOutputPort("map.grid").Eval(autonomy_context)
 
     def on_step(sim):
-        contacts.update(contact_port.Eval(sim.station_context))
+        contacts.update(contact_port.Eval(sim.station_context), sim.time)
 
     wall_start = time.perf_counter()
     next_report = options.progress_every_s
@@ -131,6 +133,7 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
         **map_quality(truth, g.free(), g.occupied()),
         "path_length_m": float(np.sum(np.linalg.norm(np.diff(true_path[:2], axis=1), axis=0))),
         "collisions": contacts.episodes,
+        "collision_times_s": contacts.starts,
         "tick_ms_median": float(np.median(ticks) * 1e3),
         "tick_ms_p95": float(np.percentile(ticks, 95) * 1e3),
         "pose_rmse_m": float(np.sqrt(np.mean(errors**2))),
