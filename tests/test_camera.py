@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 import pytest
+from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
@@ -197,6 +198,19 @@ def test_the_colour_image_shows_the_box(rig):
     assert abs(r - g) < 20 and abs(g - b) < 30, (r, g, b)
 
 
+def test_a_moved_object_is_seen_where_it_went():
+    moving = Rig(CameraSettings(color=False))
+    box = moving.plant.GetBodyByName("box")
+    middle = 16 * 32 + 16
+    assert moving.capture()[0, middle] == pytest.approx(1.1, abs=0.005)
+    # Out of the view, to the south: the east wall, 2.9 - (-1.25) m ahead, shows behind it.
+    moving.plant.SetFreeBodyPose(moving.plant_context, box, RigidTransform([0.0, -2.5, 0.15]))
+    assert moving.capture()[0, middle] == pytest.approx(4.15, abs=0.005)
+    # Back, 0.5 m nearer than it started.
+    moving.plant.SetFreeBodyPose(moving.plant_context, box, RigidTransform([-0.5, 0.1, 0.15]))
+    assert moving.capture()[0, middle] == pytest.approx(0.6, abs=0.005)
+
+
 def test_on_request_captures_only_on_a_changed_request(rig):
     rig.capture()
     count = rig.read("capture_count")[0]
@@ -268,4 +282,4 @@ def test_bad_settings_are_named(field, value):
     problems = settings.problems()
     assert [p[0] for p in problems] == [field], problems
     with pytest.raises(ValueError, match=field):  # before it looks at the plant
-        RgbdCamera(None, None, settings)
+        RgbdCamera(None, None, None, settings)

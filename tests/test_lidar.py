@@ -13,13 +13,14 @@ import math
 import numpy as np
 import pytest
 from pydrake.geometry import Role
+from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
 from youbot_drake import youbot_model as ym
 from youbot_drake.scenario import parse_scenario
 from youbot_drake.sensors.lidar import HokuyoLidar, LidarSettings, add_lidar
-from youbot_drake.sensors.rendering import add_renderer
+from youbot_drake.sensors.rendering import SensorRenderer
 from youbot_drake.station import add_world, set_start_pose
 
 BASE_XY, BASE_YAW_DEG = (-1.2, -0.4), 15.0
@@ -77,12 +78,9 @@ def _build(scenario, hide_robot=True):
     youbot = add_world(plant, scenario)
     plant.Finalize()
     set_start_pose(plant, youbot, scenario)
-    if hide_robot:
-        lidar = add_lidar(builder, plant, scene_graph, youbot, LidarSettings())
-    else:  # what the lidar would see if the robot's body were in its renderer
-        add_renderer(scene_graph)
-        lidar = builder.AddSystem(HokuyoLidar(plant, youbot, LidarSettings()))
-        builder.Connect(scene_graph.get_query_output_port(), lidar.GetInputPort("query_object"))
+    # hide_robot=False: what the lidar would see if the robot's body were in its renderer.
+    renderer = SensorRenderer(plant, scene_graph, youbot, hide_robot=hide_robot)
+    lidar = add_lidar(builder, plant, scene_graph, youbot, LidarSettings(), renderer=renderer)
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     lidar_context = lidar.GetMyMutableContextFromRoot(context)
@@ -90,7 +88,7 @@ def _build(scenario, hide_robot=True):
     read = {name: lidar.GetOutputPort(name).Eval(lidar_context).copy()
             for name in ("ranges", "angles", "hit", "points")}
     return dict(diagram=diagram, plant=plant, scene_graph=scene_graph, youbot=youbot, lidar=lidar,
-                context=context, **read)
+                renderer=renderer, context=context, **read)
 
 
 @pytest.fixture(scope="module")
@@ -265,15 +263,54 @@ def test_the_arm_is_hidden(scenario, scan):
 
 
 def test_hiding_keeps_the_robot_in_the_illustration(scan):
-    plant, inspector = scan["plant"], scan["scene_graph"].model_inspector()
+    plant, scene_graph, renderer = scan["plant"], scan["scene_graph"], scan["renderer"]
+    inspector = scene_graph.model_inspector()
     geometries = [g for body in plant.GetBodyIndices(scan["youbot"])
                   for g in inspector.GetGeometries(plant.GetBodyFrameIdOrThrow(body))]
-    assert all(inspector.GetPerceptionProperties(g) is None for g in geometries)
+    # The robot is not in the sensors' engine; its SceneGraph roles are all there.
+    perceived = [g for g in geometries if inspector.GetPerceptionProperties(g) is not None]
+    assert len(perceived) >= 10
+    assert not any(renderer.has_geometry(g) for g in geometries)
     assert sum(inspector.GetIllustrationProperties(g) is not None for g in geometries) >= 10
     # The world is still there for the sensors.
     house = plant.GetBodyByName("house")
     house_geometries = inspector.GetGeometries(plant.GetBodyFrameIdOrThrow(house.index()), Role.kPerception)
     assert len(house_geometries) >= 5
+    assert all(renderer.has_geometry(g) for g in house_geometries)
+    assert renderer.has_geometry(inspector.GetGeometries(
+        plant.GetBodyFrameIdOrThrow(plant.GetBodyByName("bar").index()), Role.kPerception)[0])
+    # And the scene graph has no renderer to keep up to date at every plant step.
+    assert scene_graph.RendererCount() == 0
+
+
+def test_an_object_that_moves_is_seen_where_it_went(scenario):
+    """The bar, teleported from its table to stand upright in the scan plane straight ahead,
+    is in the next scan, and again after a second move; nothing is registered again while
+    nothing moves."""
+    rig = _build(scenario)
+    plant, lidar, renderer = rig["plant"], rig["lidar"], rig["renderer"]
+    plant_context = plant.GetMyMutableContextFromRoot(rig["context"])
+    lidar_context = lidar.GetMyMutableContextFromRoot(rig["context"])
+    query = lidar.GetInputPort("query_object").Eval(lidar_context)
+    assert renderer.update(query) == 0, "the scan registered everything; nothing has moved since"
+    bar = plant.GetBodyByName("bar")
+    yaw = math.radians(BASE_YAW_DEG)
+    forward = np.array([math.cos(yaw), math.sin(yaw)])
+    ahead = np.abs(rig["angles"]) < math.radians(1.0)
+    assert np.all(rig["ranges"][ahead] > 1.5), "before: the rays straight ahead reach the front wall"
+    # Upright: the bar's 0.3 m along the world's z; its 0.05 m deep along the sensor's axis.
+    for distance in (1.0, 0.6):
+        xy = _sensor_xy() + distance * forward
+        plant.SetFreeBodyPose(plant_context, bar, RigidTransform(
+            RollPitchYaw(0.0, math.pi / 2, yaw), [xy[0], xy[1], 0.16]))
+        lidar.ExecuteForcedEvents(lidar_context)
+        ranges = lidar.GetOutputPort("ranges").Eval(lidar_context)
+        face = distance - 0.025  # its near face, 0.06 m wide across the rays
+        angles = rig["angles"]
+        on_face = np.abs(face * np.tan(angles)) < 0.025
+        assert on_face.sum() >= 10
+        np.testing.assert_allclose(ranges[on_face], face / np.cos(angles[on_face]), atol=0.005)
+        assert renderer.update(lidar.GetInputPort("query_object").Eval(lidar_context)) == 0
 
 
 def test_default_settings_are_the_course_fast_hokuyo():
@@ -302,4 +339,4 @@ def test_bad_settings_are_named(field, value):
     problems = settings.problems()
     assert [p[0] for p in problems] == [field], problems
     with pytest.raises(ValueError, match=field):  # before it looks at the plant
-        HokuyoLidar(None, None, settings)
+        HokuyoLidar(None, None, None, settings)

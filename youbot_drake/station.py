@@ -51,6 +51,7 @@ from youbot_drake.sensors.camera import add_camera
 from youbot_drake.sensors.lidar import add_lidar
 from youbot_drake.sensors.gps import gps_and_compass
 from youbot_drake.sensors.odometry import WheelOdometry
+from youbot_drake.sensors.rendering import SensorRenderer
 
 GROUND_TRUTH_PORTS = (
     "ground_truth.youbot_pose",
@@ -123,10 +124,13 @@ def sensor_seed(scenario: Scenario, sensor: str) -> np.random.SeedSequence:
 
 
 def add_sensors(builder, plant, scene_graph, youbot, driver, scenario: Scenario) -> None:
-    """The lidar, the RGB-D camera, GPS, compass, beacons and odometry, with their ports exported."""
+    """The lidar, the RGB-D camera, GPS, compass, beacons and odometry, with their ports exported.
+    The lidar and the camera share one render engine of their own, not in the scene graph (see
+    sensors/rendering.py), so the plant's steps do not keep a renderer's poses up to date."""
     settings = scenario.sensors
-    lidar = add_lidar(builder, plant, scene_graph, youbot, settings.lidar, name="hokuyo")
-    camera = add_camera(builder, plant, scene_graph, youbot, settings.camera, name="camera")
+    renderer = SensorRenderer(plant, scene_graph, youbot)
+    lidar = add_lidar(builder, plant, scene_graph, youbot, settings.lidar, name="hokuyo", renderer=renderer)
+    camera = add_camera(builder, plant, scene_graph, youbot, settings.camera, name="camera", renderer=renderer)
     for port in ("view_angle", "capture"):
         builder.ExportInput(camera.GetInputPort(port), f"camera.{port}")
     camera_outputs = ["points", "capture_count", "capture_time"] + (["color_image"] if settings.camera.color else [])

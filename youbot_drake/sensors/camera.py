@@ -1,7 +1,9 @@
 """The youBot's RGB-D camera (the course's "rgbdSensor": xyzSensor + rgbSensor).
 
 The camera sits in the casing that turns with the `camera_yaw` joint; it renders from the
-`camera_optical` frame relative to the casing's body, so every capture follows the joint.
+`camera_optical` frame relative to the casing's body, so every capture follows the joint, on
+the sensors' shared `SensorRenderer` (rendering.py: the world without the robot, brought up to
+date from the `query_object` input at each capture).
 A capture renders a depth image (32 x 32 by default) into 3-D points and, if the settings ask
 for colour, a colour image (512 x 512 by default) with the same view angle. The view angle can
 change at run time (the course went down to pi/64 for precise looks): the render cameras are
@@ -40,14 +42,13 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
 from pydrake.systems.framework import EventStatus, LeafSystem
-from pydrake.systems.sensors import ImageRgba8U
+from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
 
 from youbot_drake import youbot_model as ym
 from youbot_drake.sensors.rendering import (
-    add_renderer,
+    SensorRenderer,
     color_camera,
     depth_camera,
-    hide_robot_from_sensors,
     pinhole,
     pixel_rays,
 )
@@ -122,6 +123,7 @@ class _Renders:
         w, h = s.depth_width_px, s.depth_height_px
         info = pinhole(w, h, _focal_px(w, h, view_angle_rad))
         self.depth = depth_camera(info, s.range_min_m, s.range_max_m)
+        self.depth_image = ImageDepth32F(w, h)  # what it renders into
         x_over_z, y_over_z = pixel_rays(info)
         # The point at unit depth on each pixel's ray, in the sensor frame (x fwd, y left, z up).
         self.rays = np.vstack([np.ones(w * h), -x_over_z.ravel(), -y_over_z.ravel()])
@@ -129,15 +131,17 @@ class _Renders:
         if s.color:
             w, h = s.color_width_px, s.color_height_px
             self.color = color_camera(pinhole(w, h, _focal_px(w, h, view_angle_rad)), s.range_min_m, s.range_max_m)
+            self.color_image = ImageRgba8U(w, h)
 
 
 class RgbdCamera(LeafSystem):
     """The course's RGB-D camera on the youBot's turning casing; see the module for its ports."""
 
-    def __init__(self, plant, youbot, settings: CameraSettings | None = None):
+    def __init__(self, plant, youbot, renderer: SensorRenderer, settings: CameraSettings | None = None):
         super().__init__()
         self._settings = s = settings or CameraSettings()
         _check(s, "camera settings")
+        self._renderer = renderer
         frame = plant.GetFrameByName(ym.CAMERA_FRAME, youbot)
         self._parent = plant.GetBodyFrameIdOrThrow(frame.body().index())
         self._X_PC = frame.GetFixedPoseInBodyFrame()
@@ -196,7 +200,9 @@ class RgbdCamera(LeafSystem):
             self._renders = _Renders(self._settings, angle)
         renders = self._renders
         query = self._query.Eval(context)
-        depth = np.asarray(query.RenderDepthImage(renders.depth, self._parent, self._X_PC).data)[:, :, 0].ravel()
+        self._renderer.update(query)
+        X_WC = query.GetPoseInWorld(self._parent) @ self._X_PC
+        depth = np.asarray(self._renderer.render_depth(renders.depth, X_WC, renders.depth_image).data)[:, :, 0].ravel()
         # 0 (too close) and inf (too far, or nothing) are no returns.
         depth = np.where((depth > 0) & np.isfinite(depth), depth, np.nan)
         discrete = state.get_mutable_discrete_state()
@@ -205,17 +211,17 @@ class RgbdCamera(LeafSystem):
         count.SetAtIndex(0, count.GetAtIndex(0) + 1)
         discrete.get_mutable_vector(self._time).SetAtIndex(0, context.get_time())
         if renders.color is not None:
-            image = query.RenderColorImage(renders.color, self._parent, self._X_PC)
-            state.get_mutable_abstract_state(self._image).set_value(image)
+            image = self._renderer.render_color(renders.color, X_WC, renders.color_image)
+            state.get_mutable_abstract_state(self._image).set_value(image)  # a copy
 
 
 def add_camera(builder, plant, scene_graph, youbot, settings: CameraSettings | None = None,
-               name: str = "youbot.camera") -> RgbdCamera:
-    """Adds the renderer (if needed), hides the robot from it, adds the camera and feeds it the
-    scene graph's queries (`view_angle` and `capture` are left for the caller). Call after
-    plant.Finalize() and before building."""
-    add_renderer(scene_graph)
-    hide_robot_from_sensors(plant, scene_graph, youbot)
-    camera = builder.AddNamedSystem(name, RgbdCamera(plant, youbot, settings))
+               name: str = "youbot.camera", renderer: SensorRenderer | None = None) -> RgbdCamera:
+    """Adds the camera, rendering on `renderer` (a new SensorRenderer without the robot if None;
+    pass one to share it with the lidar), and feeds it the scene graph's queries (`view_angle`
+    and `capture` are left for the caller). Call after plant.Finalize() and before building."""
+    if renderer is None:
+        renderer = SensorRenderer(plant, scene_graph, youbot)
+    camera = builder.AddNamedSystem(name, RgbdCamera(plant, youbot, renderer, settings))
     builder.Connect(scene_graph.get_query_output_port(), camera.GetInputPort("query_object"))
     return camera

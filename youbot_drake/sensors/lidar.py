@@ -5,9 +5,10 @@ The course's sensor is two pinhole vision sensors side by side, each a strip of 
 strip is a depth image of height 2 (VTK rejects height 1) whose principal point sits on the
 centre of row 0, so row 0 is exactly the scan plane; the system keeps that row.
 
-`HokuyoLidar` renders the strips with `QueryObject.RenderDepthImage` on the sensors' renderer
-(rendering.py: the robot is hidden from it) in a periodic discrete update, and keeps the scan in
-its discrete state; the outputs are that state, so the plant's steps never call into Python.
+`HokuyoLidar` renders the strips on the sensors' shared `SensorRenderer` (rendering.py: a
+private render engine without the robot, brought up to date from the `query_object` input at
+each scan) in a periodic discrete update, and keeps the scan in its discrete state; the outputs
+are that state, so the plant's steps never call into Python.
 
 Ports (sensor frame S = the `hokuyo` frame: x forward, y left, z up; the scan plane is z = 0,
 0.174 m above the floor, 0.23 m forward of the base centre):
@@ -37,13 +38,13 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
+from pydrake.systems.sensors import ImageDepth32F
 
 from youbot_drake import youbot_model as ym
 from youbot_drake.sensors.rendering import (
     R_SENSOR_CAMERA,
-    add_renderer,
+    SensorRenderer,
     depth_camera,
-    hide_robot_from_sensors,
     pinhole,
     pixel_rays,
 )
@@ -102,6 +103,7 @@ class _Strip:
         # Depth along the axis is range * cos(angle off the axis): ask for what the range allows.
         half_fov = math.radians(settings.strip_fov_deg) / 2
         self.camera = depth_camera(info, settings.range_min_m * math.cos(half_fov), settings.range_max_m)
+        self.image = ImageDepth32F(width, 2)  # what it renders into
         yaw = math.radians(yaw_deg)
         self.X_BC = X_BS @ RigidTransform(RotationMatrix.MakeZRotation(yaw) @ R_SENSOR_CAMERA)
         x_over_z = pixel_rays(info)[0][0]
@@ -113,10 +115,11 @@ class _Strip:
 class HokuyoLidar(LeafSystem):
     """The course's fastHokuyo on the youBot's `hokuyo` frame; see the module for its ports."""
 
-    def __init__(self, plant, youbot, settings: LidarSettings | None = None):
+    def __init__(self, plant, youbot, renderer: SensorRenderer, settings: LidarSettings | None = None):
         super().__init__()
         self._settings = settings = settings or LidarSettings()
         _check(settings, "lidar settings")
+        self._renderer = renderer
         frame = plant.GetFrameByName(ym.HOKUYO_FRAME, youbot)
         self._parent = plant.GetBodyFrameIdOrThrow(frame.body().index())
         X_BS = frame.GetFixedPoseInBodyFrame()
@@ -154,8 +157,10 @@ class HokuyoLidar(LeafSystem):
 
     def _scan(self, context, discrete_state):
         query = self._query.Eval(context)
+        self._renderer.update(query)
+        X_WB = query.GetPoseInWorld(self._parent)
         depth = np.concatenate([
-            np.asarray(query.RenderDepthImage(s.camera, self._parent, s.X_BC).data)[0, :, 0]
+            np.asarray(self._renderer.render_depth(s.camera, X_WB @ s.X_BC, s.image).data)[0, :, 0]
             for s in self._strips
         ])[self._order]
         s = self._settings
@@ -169,11 +174,12 @@ class HokuyoLidar(LeafSystem):
 
 
 def add_lidar(builder, plant, scene_graph, youbot, settings: LidarSettings | None = None,
-              name: str = "youbot.lidar") -> HokuyoLidar:
-    """Adds the renderer (if needed), hides the robot from it, adds the lidar and feeds it the
-    scene graph's queries. Call after plant.Finalize() and before building."""
-    add_renderer(scene_graph)
-    hide_robot_from_sensors(plant, scene_graph, youbot)
-    lidar = builder.AddNamedSystem(name, HokuyoLidar(plant, youbot, settings))
+              name: str = "youbot.lidar", renderer: SensorRenderer | None = None) -> HokuyoLidar:
+    """Adds the lidar, rendering on `renderer` (a new SensorRenderer without the robot if None;
+    pass one to share it with the camera), and feeds it the scene graph's queries. Call after
+    plant.Finalize() and before building."""
+    if renderer is None:
+        renderer = SensorRenderer(plant, scene_graph, youbot)
+    lidar = builder.AddNamedSystem(name, HokuyoLidar(plant, youbot, renderer, settings))
     builder.Connect(scene_graph.get_query_output_port(), lidar.GetInputPort("query_object"))
     return lidar

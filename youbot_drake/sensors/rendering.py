@@ -1,5 +1,15 @@
-"""What the render-based sensors (lidar, RGB-D camera) share: one VTK renderer, the robot hidden
-from it, and the pinhole model of a rendered pixel.
+"""What the render-based sensors (lidar, RGB-D camera) share: one private VTK render engine
+that sees the world but not the robot, and the pinhole model of a rendered pixel.
+
+Why a private engine: a renderer added to the SceneGraph (`AddRenderer`) has its poses brought
+up to date at every plant step, rendered or not; in the driving scene that alone took the
+station from about 14x to 8x real time. `SensorRenderer` holds its own RenderEngineVtk, not in
+the SceneGraph, and brings it up to date only when a sensor renders, and only for what moved:
+the house is registered once, an object is registered again (pydrake does not bind
+`RenderEngine.UpdatePoses`; removing it and registering it at its new pose does the same) only
+when it has moved since it was last registered, so sleeping or resting objects cost nothing.
+The youBot's own geometry is left out, so no sensor sees the robot's body; the robot keeps all
+its SceneGraph roles (Meshcat shows it, contact uses it).
 
 Pixel rays, as measured on RenderEngineVtk (drake 1.51.1) against exact ray casts: pixel (u, v)
 looks along ((u + 0.5 - cx) / fx, (v + 0.5 - cy) / fy, 1) in the camera frame, i.e. the pixel's
@@ -18,14 +28,16 @@ from pydrake.geometry import (
     DepthRenderCamera,
     LightParameter,
     MakeRenderEngineVtk,
+    PerceptionProperties,
     RenderCameraCore,
     RenderEngineVtkParams,
+    RenderLabel,
     Role,
 )
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
-from pydrake.systems.sensors import CameraInfo
+from pydrake.systems.sensors import CameraInfo, ImageDepth32F, ImageRgba8U
 
-# The one renderer both sensors draw with.
+# The renderer name in the sensors' render cameras (an engine rendering directly ignores it).
 RENDERER = "sensors"
 
 # Drake's camera frame C (z forward, x right, y down) in a sensor frame S (x forward, y left,
@@ -43,23 +55,86 @@ def render_params() -> RenderEngineVtkParams:
     ])
 
 
-def add_renderer(scene_graph) -> None:
-    """Adds the sensors' VTK renderer (headless; EGL on the CPU here) unless it is there."""
-    if not scene_graph.HasRenderer(RENDERER):
-        scene_graph.AddRenderer(RENDERER, MakeRenderEngineVtk(render_params()))
+class SensorRenderer:
+    """The sensors' render engine: every geometry with the perception role except the youBot's,
+    kept at the poses of the last `update`. A plain object (not a system) that the sensors
+    share; build it after `plant.Finalize()`, once every geometry is registered (geometry added
+    later is not seen). `hide_robot=False` keeps the robot in view (for tests).
+
+    A sensor calls `update(query_object)` once per reading, then `render_depth` / `render_color`
+    with its camera's pose in the world.
+    """
+
+    # A geometry is registered again when its pose has changed by more than this since it was
+    # last registered (each element of the rotation matrix, and the translation in m).
+    POSE_TOLERANCE = 1e-6
+
+    def __init__(self, plant, scene_graph, youbot, hide_robot: bool = True):
+        inspector = scene_graph.model_inspector()
+        self.engine = MakeRenderEngineVtk(render_params())
+        hidden = set()
+        if hide_robot:
+            hidden = {plant.GetBodyFrameIdIfExists(b) for b in plant.GetBodyIndices(youbot)} - {None}
+        world = inspector.world_frame_id()
+        # The geometry that may move: (id, shape, properties); and the pose each was last
+        # registered at (none yet: the first update registers them all). The house is on a body
+        # welded to the world, not anchored: checked at each update (1-2 us a geometry), it is
+        # never registered again.
+        self._dynamic = []
+        self._registered_at = {}
+        for geometry in inspector.GetAllGeometryIds(Role.kPerception):
+            frame = inspector.GetFrameId(geometry)
+            if frame in hidden:
+                continue
+            # Copies: the inspector's are SceneGraph's own.
+            shape = inspector.GetShape(geometry).Clone()
+            properties = _labelled(PerceptionProperties(inspector.GetPerceptionProperties(geometry)))
+            if frame == world:  # anchored: its pose in its frame is its pose in the world
+                self.engine.RegisterVisual(geometry, shape, properties, inspector.GetPoseInFrame(geometry),
+                                           needs_updates=False)
+            else:
+                self._dynamic.append((geometry, shape, properties))
+
+    def update(self, query_object) -> int:
+        """Brings the engine to the poses in `query_object` (a SceneGraph query): registers
+        again each geometry that has moved since it was last registered. Returns how many."""
+        moved = 0
+        for geometry, shape, properties in self._dynamic:
+            X_WG = query_object.GetPoseInWorld(geometry)
+            last = self._registered_at.get(geometry)
+            if last is not None:
+                if last.IsNearlyEqualTo(X_WG, self.POSE_TOLERANCE):
+                    continue
+                self.engine.RemoveGeometry(geometry)
+            self.engine.RegisterVisual(geometry, shape, properties, X_WG, needs_updates=False)
+            self._registered_at[geometry] = RigidTransform(X_WG)
+            moved += 1
+        return moved
+
+    def has_geometry(self, geometry) -> bool:
+        """Whether the engine draws this geometry (dynamic geometry: after the first update)."""
+        return self.engine.has_geometry(geometry)
+
+    def render_depth(self, camera: DepthRenderCamera, X_WC: RigidTransform, image: ImageDepth32F) -> ImageDepth32F:
+        """Renders a depth image from camera pose X_WC (Drake's camera frame: z forward, x
+        right, y down) into `image` (its size the camera's) and returns it."""
+        self.engine.UpdateViewpoint(X_WC @ camera.core().sensor_pose_in_camera_body())
+        self.engine.RenderDepthImage(camera, image)
+        return image
+
+    def render_color(self, camera: ColorRenderCamera, X_WC: RigidTransform, image: ImageRgba8U) -> ImageRgba8U:
+        """As render_depth, for a colour image."""
+        self.engine.UpdateViewpoint(X_WC @ camera.core().sensor_pose_in_camera_body())
+        self.engine.RenderColorImage(camera, image)
+        return image
 
 
-def hide_robot_from_sensors(plant, scene_graph, youbot) -> int:
-    """Takes the perception role from every geometry of the youBot, so no sensor sees the
-    robot's own body; its illustration (Meshcat) and proximity (contact) roles stay. Call it
-    before a context is made. Returns how many geometries lost the role (0 the second time)."""
-    source = plant.get_source_id()
-    removed = 0
-    for body in plant.GetBodyIndices(youbot):
-        frame = plant.GetBodyFrameIdIfExists(body)
-        if frame is not None:
-            removed += scene_graph.RemoveRole(source, frame, Role.kPerception)
-    return removed
+def _labelled(properties: PerceptionProperties) -> PerceptionProperties:
+    """The engine refuses a geometry without a render label. SceneGraph gives one when it
+    assigns the perception role (measured: every geometry here has one); this is for safety."""
+    if not properties.HasProperty("label", "id"):
+        properties.AddProperty("label", "id", RenderLabel.kDontCare)
+    return properties
 
 
 def pinhole(width: int, height: int, focal_px: float, center_x: float | None = None,
@@ -78,7 +153,7 @@ def pixel_rays(info: CameraInfo) -> tuple[np.ndarray, np.ndarray]:
 
 
 def depth_camera(info: CameraInfo, depth_min_m: float, depth_max_m: float) -> DepthRenderCamera:
-    """A depth camera on RENDERER: depths outside [min, max] (along the optical axis) come
+    """A depth camera: depths outside [min, max] (along the optical axis) come
     back as 0 (too close) or inf (too far, or nothing there)."""
     core = RenderCameraCore(RENDERER, info, ClippingRange(depth_min_m, depth_max_m), RigidTransform())
     return DepthRenderCamera(core, DepthRange(depth_min_m, depth_max_m))
