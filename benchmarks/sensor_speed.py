@@ -4,8 +4,10 @@ capture, a 512 x 512 colour capture.
     python -m benchmarks.sensor_speed [--calls 200] [--out out/bench]
 
 The youBot stands at its start and turns on the spot between readings (a new pose each call,
-the scene graph's poses brought up to date before the clock starts), so each reading is one
-full render of a changed scene through the system's own update, as in a simulation. Medians
+the scene graph's poses brought up to date before the clock starts, as a plant step leaves
+them), so each reading is one full render of a changed scene through the system's own update,
+as in a simulation: it includes bringing the sensors' renderer up to date (the objects rest,
+the robot is not in it, so nothing is registered again). Medians
 of many calls after a warm-up; the first frame (VTK's set-up) is reported on its own.
 Target: a lidar scan under 3 ms (the robot's whole control tick has 50 ms).
 """
@@ -25,6 +27,7 @@ from youbot_drake import youbot_model as ym
 from youbot_drake.scenario import load_scenario
 from youbot_drake.sensors.camera import CameraSettings, add_camera
 from youbot_drake.sensors.lidar import LidarSettings, add_lidar
+from youbot_drake.sensors.rendering import SensorRenderer
 from youbot_drake.station import add_world, set_start_pose
 
 TARGETS_MS = {"lidar_scan_ms": 3.0}
@@ -38,14 +41,15 @@ def build():
     youbot = add_world(plant, scenario)
     plant.Finalize()
     set_start_pose(plant, youbot, scenario)
+    renderer = SensorRenderer(plant, scene_graph, youbot)  # shared, as in the station
     systems = {
-        "lidar_scan_ms": add_lidar(builder, plant, scene_graph, youbot, LidarSettings()),
+        "lidar_scan_ms": add_lidar(builder, plant, scene_graph, youbot, LidarSettings(), renderer=renderer),
         "depth_capture_32x32_ms": add_camera(builder, plant, scene_graph, youbot,
                                              CameraSettings(color=False, mode="continuous"),
-                                             name="youbot.camera_depth"),
+                                             name="youbot.camera_depth", renderer=renderer),
         "color_capture_512x512_ms": add_camera(builder, plant, scene_graph, youbot,
                                                CameraSettings(color=True, mode="continuous"),
-                                               name="youbot.camera_color"),
+                                               name="youbot.camera_color", renderer=renderer),
     }
     diagram = builder.Build()
     return diagram, plant, scene_graph, youbot, systems
@@ -58,13 +62,15 @@ def time_readings(diagram, plant, scene_graph, youbot, system, calls: int) -> di
     system_context = system.GetMyMutableContextFromRoot(context)
     yaw_joint = plant.GetJointByName(ym.BASE_YAW, youbot)
     start_yaw = yaw_joint.get_angle(plant_context)
+    body_frame = plant.GetBodyFrameIdOrThrow(plant.GetBodyByName(ym.BASE_LINK, youbot).index())
     start = time.perf_counter()
     system.ExecuteForcedEvents(system_context)
     first_s = time.perf_counter() - start
     times = []
     for k in range(WARM_UP_CALLS + calls):
         yaw_joint.set_angle(plant_context, start_yaw + 2 * math.pi * k / 37)
-        scene_graph.get_query_output_port().Eval(scene_context)  # poses up to date: not timed
+        # Poses up to date, as a plant step leaves them (contact needs them): not timed.
+        scene_graph.get_query_output_port().Eval(scene_context).GetPoseInWorld(body_frame)
         start = time.perf_counter()
         system.ExecuteForcedEvents(system_context)
         times.append(time.perf_counter() - start)

@@ -3,9 +3,11 @@
     python -m benchmarks.station_speed [--runs 3] [--duration 60] [--out out/bench]
 
 The route follows the south room back and forth (ground truth steers it: this measures the
-world, not the robot's program), arm at rest. Each configuration runs several times; the
-report gives the median and the spread, and the ratio of sleeping objects to full physics
-measured in the same session.
+world, not the robot's program), arm at rest. The default station scans with the lidar at
+20 Hz (the scenario's default); the camera captures on request, and nothing requests here.
+"sensors idle" sets both sensors' periods to 1e6 s (one scan at the start), so the difference
+between the two is what the lidar costs. Each configuration runs several times; the report
+gives the median and the spread, and the ratios measured in the same session.
 """
 
 import argparse
@@ -26,10 +28,20 @@ SPEED_M_S = 0.5
 ROUTE_X = [6.0, -6.5, 6.0, -6.5]
 
 
-def drive_route(duration_s: float, sleep_objects: bool, time_step: float | None = None) -> dict:
+IDLE_PERIOD_S = 1e6
+DEFAULT = "driving, lidar at 20 Hz, objects sleep (default)"
+IDLE = "driving, sensors idle, objects sleep"
+FULL = "driving, lidar at 20 Hz, full physics"
+
+
+def drive_route(duration_s: float, sleep_objects: bool, time_step: float | None = None,
+                sensors_idle: bool = False) -> dict:
     scenario = load_scenario("house_2022")
     if time_step:
         scenario.plant_config.time_step = time_step
+    if sensors_idle:
+        scenario.sensors.lidar.period_s = IDLE_PERIOD_S
+        scenario.sensors.camera.period_s = IDLE_PERIOD_S
     builder = DiagramBuilder()
     station = builder.AddSystem(make_station(scenario))
     sim = StationSimulation(builder.Build(), station, scenario, sleep_objects=sleep_objects)
@@ -69,8 +81,9 @@ def main(argv=None):
     parser.add_argument("--out", default="out/bench")
     args = parser.parse_args(argv)
     configs = {
-        "driving, objects sleep (default)": dict(sleep_objects=True),
-        "driving, full physics": dict(sleep_objects=False),
+        DEFAULT: dict(sleep_objects=True),
+        IDLE: dict(sleep_objects=True, sensors_idle=True),
+        FULL: dict(sleep_objects=False),
     }
     results = {}
     for label, kwargs in configs.items():
@@ -83,10 +96,13 @@ def main(argv=None):
     print(f"\nstation real-time factor, {args.duration:g} s simulated at 0.5 m/s, median of {args.runs}:")
     for label, r in results.items():
         factors = [x["realtime_factor"] for x in r["runs"]]
-        print(f"  {label:36s} {r['median_realtime_factor']:6.1f}x  (runs: {', '.join(f'{f:.1f}' for f in factors)})")
-    ratio = (results["driving, objects sleep (default)"]["median_realtime_factor"]
-             / results["driving, full physics"]["median_realtime_factor"])
-    print(f"  sleeping objects / full physics: {ratio:.2f}x")
+        print(f"  {label:50s} {r['median_realtime_factor']:6.1f}x  (runs: {', '.join(f'{f:.1f}' for f in factors)})")
+    rtf = {label: r["median_realtime_factor"] for label, r in results.items()}
+    print(f"  sleeping objects / full physics: {rtf[DEFAULT] / rtf[FULL]:.2f}x")
+    # Wall time per simulated second, idle vs scanning: the lidar's share, per scan at 20 Hz.
+    per_scan_ms = (1 / rtf[DEFAULT] - 1 / rtf[IDLE]) / 20 * 1e3
+    print(f"  the lidar at 20 Hz: {rtf[IDLE] / rtf[DEFAULT]:.2f}x slower than idle, "
+          f"{per_scan_ms:.1f} ms of wall time per scan")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "station_speed.json").write_text(json.dumps(results, indent=2) + "\n")
