@@ -8,10 +8,10 @@ out/bench/exploration_<localization>.json.
 """
 
 import argparse
-import json
 import statistics
 from pathlib import Path
 
+from benchmarks.report import write_report
 from youbot_drake.runs.explore import ExploreOptions, run_exploration
 from youbot_drake.scenario import load_scenario
 
@@ -53,10 +53,7 @@ def main(argv=None):
               if not ok(m[metric])]
     print("all targets met" if not misses else "missed: " + "; ".join(f"{s} seed {d}: {k}" for s, d, k in misses))
     summary = {c: statistics.median(float(m[c]) for m in runs) for c in COLUMNS}
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / f"exploration_{args.localization}.json"
-    path.write_text(json.dumps({"runs": runs, "median": summary, "missed": misses}, indent=2) + "\n")
-    print(f"wrote {path}")
+    write_report(out, f"exploration_{args.localization}", {"runs": runs, "median": summary, "missed": misses})
 
 
 if __name__ == "__main__":

@@ -11,13 +11,13 @@ in the gripper_tip frame from grasp closed to the end of the hold.
 """
 
 import argparse
-import json
 import statistics
-from pathlib import Path
 
 import numpy as np
 
 from youbot_drake.scripted import run_grasp
+
+from benchmarks.report import write_report
 
 CONFIGS = {
     "box (redRectangle), objects sleep (default)": dict(object_name="redRectangle"),
@@ -68,10 +68,7 @@ def main(argv=None):
         factors = ", ".join(f"{x['realtime_factor']:.1f}" for x in r["runs"])
         print(f"  {label:48s} {r['median_realtime_factor']:9.1f}x {r['median_slip_mm']:8.3f} "
               f"{r['median_ik_ms']:6.2f}  (runs: {factors})")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "grasp_speed.json").write_text(json.dumps(results, indent=2) + "\n")
-    print(f"wrote {out / 'grasp_speed.json'}")
+    write_report(args.out, "grasp_speed", results)
 
 
 if __name__ == "__main__":

@@ -16,11 +16,9 @@ robot without a position needs (centred on its start, twice the house).
 """
 
 import argparse
-import json
 import math
 import statistics
 import time
-from pathlib import Path
 
 import numpy as np
 from scipy import ndimage
@@ -29,6 +27,8 @@ from youbot_drake.mapping.occupancy_grid import GridSettings, OccupancyGrid
 from youbot_drake.planning.frontiers import frontier_mask, frontier_regions
 from youbot_drake.planning.grid_planner import ExplorationSettings, choose_frontier, cost_to_go, next_goal
 from youbot_drake.planning.smoothing import smooth_path
+
+from benchmarks.report import write_report
 
 # Walls: centre (x, y), length along the wall, vertical or not; 0.1 m thick.
 WALLS = [
@@ -174,11 +174,7 @@ def main(argv=None):
                     "smoothing_ms"):
             if key in r:
                 print(f"    {key[:-3]:24s} {r[key]:7.2f} ms")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    name = "planning_speed.json" if args.size_m == 16.0 else f"planning_speed_{args.size_m:g}m.json"
-    (out / name).write_text(json.dumps(report, indent=2) + "\n")
-    print(f"wrote {out / name}")
+    write_report(args.out, "planning_speed" if args.size_m == 16.0 else f"planning_speed_{args.size_m:g}m", report)
 
 
 if __name__ == "__main__":

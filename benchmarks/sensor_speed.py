@@ -13,11 +13,9 @@ Target: a lidar scan under 3 ms (the robot's whole control tick has 50 ms).
 """
 
 import argparse
-import json
 import math
 import statistics
 import time
-from pathlib import Path
 
 import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlant
@@ -29,6 +27,8 @@ from youbot_drake.sensors.camera import CameraSettings, add_camera
 from youbot_drake.sensors.lidar import LidarSettings, add_lidar
 from youbot_drake.sensors.rendering import SensorRenderer
 from youbot_drake.station import add_world, set_start_pose
+
+from benchmarks.report import write_report
 
 TARGETS_MS = {"lidar_scan_ms": 3.0}
 WARM_UP_CALLS = 10
@@ -97,10 +97,7 @@ def main(argv=None):
               f"first {r['first_frame_s']:.2f} s){verdict}")
     print("  (the colour capture includes its 32 x 32 depth capture)")
     results["targets_ms"] = TARGETS_MS
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "sensor_speed.json").write_text(json.dumps(results, indent=2) + "\n")
-    print(f"wrote {out / 'sensor_speed.json'}")
+    write_report(args.out, "sensor_speed", results)
 
 
 if __name__ == "__main__":

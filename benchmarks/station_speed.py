@@ -11,10 +11,8 @@ gives the median and the spread, and the ratios measured in the same session.
 """
 
 import argparse
-import json
 import statistics
 import time
-from pathlib import Path
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
@@ -22,6 +20,8 @@ from pydrake.systems.framework import DiagramBuilder
 from youbot_drake.scenario import load_scenario
 from youbot_drake.simulation import StationSimulation
 from youbot_drake.station import make_station
+
+from benchmarks.report import write_report
 
 SPEED_M_S = 0.5
 # East-west along the south room, clear of tables 1 and 2 (y = -6 +/- 0.4).
@@ -103,10 +103,7 @@ def main(argv=None):
     per_scan_ms = (1 / rtf[DEFAULT] - 1 / rtf[IDLE]) / 20 * 1e3
     print(f"  the lidar at 20 Hz: {rtf[IDLE] / rtf[DEFAULT]:.2f}x slower than idle, "
           f"{per_scan_ms:.1f} ms of wall time per scan")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "station_speed.json").write_text(json.dumps(results, indent=2) + "\n")
-    print(f"wrote {out / 'station_speed.json'}")
+    write_report(args.out, "station_speed", results)
 
 
 if __name__ == "__main__":
