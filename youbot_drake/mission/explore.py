@@ -39,8 +39,10 @@ class ExploreSettings:
 
 
 class Explorer:
+    """The explore phase's memory. Settings are passed in, not kept: Drake copies this state
+    every tick, so it holds only what changes."""
+
     def __init__(self, settings: ExploreSettings, resolution_m: float):
-        self.settings = settings
         self.blacklist = Blacklist(settings.planner.blacklist_radius_m, resolution_m)
         self.goal_cell = None
         self.goal_xy = None
@@ -50,11 +52,10 @@ class Explorer:
         self.progress_at = 0.0
         self.plans = 0
 
-    def step(self, grid, pose, t: float):
+    def step(self, grid, pose, t: float, s: ExploreSettings):
         """One control tick: (body twist, finished)."""
-        s = self.settings
         if self.goal_cell is None or t - self.planned_at >= s.replan_period_s:
-            if not self._plan(grid, pose, t):
+            if not self._plan(grid, pose, t, s):
                 return np.zeros(3), True
         twist, arrived = follow(self.waypoints, pose, s.follower)
         distance = float(np.linalg.norm(self.goal_xy - np.asarray(pose[:2])))
@@ -67,16 +68,16 @@ class Explorer:
             self.goal_cell = None
         return twist, False
 
-    def _plan(self, grid, pose, t: float) -> bool:
-        goal = next_goal(grid, pose[:2], self.settings.planner, self.blacklist)
+    def _plan(self, grid, pose, t: float, s: ExploreSettings) -> bool:
+        goal = next_goal(grid, pose[:2], s.planner, self.blacklist)
         self.planned_at = t
         self.plans += 1
         if goal is None:
             self.goal_cell = None
             return False
-        p = self.settings.planner
+        p = s.planner
         # The costmap's soft cost falls with clearance: below this cost, clearance > the margin.
-        roomy = 1.0 + p.soft_cost_weight * np.exp(-self.settings.smoothing_margin_m / p.soft_cost_decay_m)
+        roomy = 1.0 + p.soft_cost_weight * np.exp(-s.smoothing_margin_m / p.soft_cost_decay_m)
         cells = smooth_path(goal.path, goal.costmap <= roomy)
         waypoints = waypoints_to_world(cells, grid)
         waypoints[0] = pose[:2]  # start from where the robot is, not its cell's centre

@@ -31,18 +31,18 @@ class Mission:
     def finished(self) -> bool:
         return self.phase == "navigation_finished"
 
-    def tick(self, t: float, pose, grid) -> None:
+    def tick(self, t: float, pose, grid, settings: ExploreSettings) -> None:
         handler = getattr(self, f"_{self.phase}")
-        event = handler(t, pose, grid)
+        event = handler(t, pose, grid, settings)
         if event is not None:
             self.phase = next_phase(self.phase, event)
             self.history.append((t, self.phase))
 
-    def _explore(self, t, pose, grid):
-        self.drive, finished = self.explorer.step(grid, pose, t)
+    def _explore(self, t, pose, grid, settings):
+        self.drive, finished = self.explorer.step(grid, pose, t, settings)
         return "no_reachable_frontier" if finished else None
 
-    def _navigation_finished(self, t, pose, grid):
+    def _navigation_finished(self, t, pose, grid, settings):
         self.drive = np.zeros(3)
         return None
 
@@ -52,6 +52,7 @@ class MissionStateMachine(LeafSystem):
 
     def __init__(self, period_s: float, resolution_m: float, explore: ExploreSettings = ExploreSettings()):
         super().__init__()
+        self._settings = explore
         self._pose = self.DeclareVectorInputPort("pose", 3)
         self._grid = self.DeclareAbstractInputPort("grid", AbstractValue.Make(object()))
         self._mission = self.DeclareAbstractState(AbstractValue.Make(Mission(explore, resolution_m)))
@@ -70,5 +71,5 @@ class MissionStateMachine(LeafSystem):
     def _update(self, context, state):
         start = time.perf_counter()
         mission = state.get_mutable_abstract_state(self._mission).get_value()
-        mission.tick(context.get_time(), self._pose.Eval(context), self._grid.Eval(context))
+        mission.tick(context.get_time(), self._pose.Eval(context), self._grid.Eval(context), self._settings)
         self.update_seconds.append(time.perf_counter() - start)
