@@ -14,9 +14,9 @@ $(VENV)/.installed: pyproject.toml
 
 venv: $(VENV)/.installed
 
-## run: the default mission, headless; outputs (metrics, replay) in $(OUT)/
+## run: the default mission, headless; outputs (metrics, map, replay) in $(OUT)/explore/
 run: $(VENV)/.installed
-	$(VENV)/bin/youbot-drake sim --scenario house_2022 --duration 10 --out $(OUT)/sim --record $(OUT)/sim/replay.html
+	$(VENV)/bin/youbot-drake explore --scenario house_2022 --out $(OUT)/explore --record $(OUT)/explore/replay.html
 
 ## test: every unit and integration test (CI runs this)
 test: $(VENV)/.installed

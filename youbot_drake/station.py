@@ -202,7 +202,7 @@ def make_station(scenario: Scenario, meshcat=None):
 
     if meshcat is not None:
         MeshcatVisualizer.AddToBuilder(
-            builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration, prefix="scene")
+            builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration, prefix="scene", publish_period=scenario.control_period_s)
         )
     diagram = builder.Build()
     diagram.set_name("station")
