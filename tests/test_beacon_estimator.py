@@ -1,0 +1,137 @@
+"""The beacon pose estimator system, driven alone through its ports (FixValue inputs)."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+
+from youbot_drake import ticks
+from youbot_drake.estimation.beacons import BeaconPoseEstimator
+from youbot_drake.estimation.particle_filter import ParticleFilterSettings
+from youbot_drake.estimation.trilateration import trilaterate
+from youbot_drake.sensors.beacons import beacon_ranges
+from youbot_drake.sensors.odometry import compose_planar
+
+BEACONS = np.array([[0.0, -7.3, 0.05], [7.3, 0.0, 0.05], [-7.3, 5.0, 0.05]])  # house_2022
+BASE_Z = 0.096
+PERIOD = 0.05
+INPUTS = {"beacons.ranges": 3, "beacons.positions": 9, "compass.yaw": 1, "odometry.pose": 3}
+OUTPUTS = {"pose": 3, "covariance": 9, "trilateration": 2}
+
+
+class Bench:
+    """The estimator in a simulator, fed readings of a true pose one control period at a time."""
+
+    def __init__(self, seed=0, max_range_m=math.inf, start=(1.0, -2.0, 0.3), ranges_at_start=True):
+        self.estimator = BeaconPoseEstimator(PERIOD, ParticleFilterSettings(), max_range_m, seed)
+        self.simulator = Simulator(self.estimator)
+        self.context = self.simulator.get_mutable_context()
+        self.max_range_m = max_range_m
+        self.rng = np.random.default_rng(100)
+        self.true = np.array(start, dtype=float)
+        self.odometry = np.zeros(3)
+        self.estimator.GetInputPort("beacons.positions").FixValue(self.context, BEACONS.ravel())
+        self.read()
+        if not ranges_at_start:  # as in a diagram: the beacons have not sampled yet
+            self.fix("beacons.ranges", np.full(3, np.nan))
+        self.simulator.Initialize()
+        self.k = 0
+
+    def fix(self, name, value):
+        self.estimator.GetInputPort(name).FixValue(self.context, np.atleast_1d(value))
+
+    def read(self):
+        noise = self.rng.normal(0.0, 0.01, 3)
+        self.fix("beacons.ranges", beacon_ranges([*self.true[:2], BASE_Z], BEACONS, noise, self.max_range_m))
+        self.fix("compass.yaw", math.remainder(self.true[2], 2 * math.pi))
+        self.fix("odometry.pose", self.odometry)
+
+    def step(self, body_displacement=(0.0, 0.0, 0.0)):
+        """The robot moves (odometry exact), the sensors read, the estimator ticks once."""
+        self.true = compose_planar(self.true, body_displacement)
+        self.odometry = compose_planar(self.odometry, body_displacement)
+        self.read()
+        self.k += 1
+        self.simulator.AdvanceTo(self.k * PERIOD + ticks.ESTIMATOR_S + 1e-4)
+
+    def output(self, name):
+        return self.estimator.GetOutputPort(name).Eval(self.context).copy()
+
+
+def test_ports_are_named_like_the_station_and_outputs_come_from_state_only():
+    estimator = BeaconPoseEstimator(PERIOD)
+    assert {estimator.get_input_port(i).get_name(): estimator.get_input_port(i).size()
+            for i in range(estimator.num_input_ports())} == INPUTS
+    assert {estimator.get_output_port(i).get_name(): estimator.get_output_port(i).size()
+            for i in range(estimator.num_output_ports())} == OUTPUTS
+    for i in range(estimator.num_input_ports()):
+        for j in range(estimator.num_output_ports()):
+            assert not estimator.HasDirectFeedthrough(i, j)
+
+
+def test_a_robot_standing_still_is_found_from_its_first_readings():
+    bench = Bench()
+    pose = bench.output("pose")  # initialised at the start: its inputs were there already
+    assert np.linalg.norm(pose[:2] - bench.true[:2]) < 0.05 and abs(pose[2] - 0.3) < 0.01
+    for _ in range(20):
+        bench.step()
+    pose, covariance = bench.output("pose"), bench.output("covariance").reshape(3, 3)
+    assert np.linalg.norm(pose[:2] - bench.true[:2]) < 0.01
+    np.testing.assert_allclose(covariance, covariance.T)
+    assert np.all(np.linalg.eigvalsh(covariance) > 0) and np.sqrt(covariance[0, 0]) < 0.02
+    fix = trilaterate(bench.estimator.GetInputPort("beacons.ranges").Eval(bench.context), BEACONS)
+    np.testing.assert_allclose(bench.output("trilateration"), fix.xy)
+    assert len(bench.estimator.update_seconds) == 21  # the 0.001 s tick and one per step
+
+
+def test_without_readings_at_the_start_it_starts_at_the_first_period():
+    bench = Bench(ranges_at_start=False)
+    assert np.all(np.isnan(bench.output("pose")))
+    bench.read()  # the sensors' first samples, as the estimator's first tick sees them
+    bench.simulator.AdvanceTo(ticks.ESTIMATOR_S + 1e-4)
+    assert np.linalg.norm(bench.output("pose")[:2] - bench.true[:2]) < 0.05
+
+
+def test_it_tracks_a_drive():
+    bench = Bench()
+    errors = []
+    for k in range(80):
+        bench.step((0.02, 0.005, 0.02 if k < 40 else -0.01))
+        errors.append(np.linalg.norm(bench.output("pose")[:2] - bench.true[:2]))
+        assert abs(math.remainder(bench.output("pose")[2] - bench.true[2], 2 * math.pi)) < 0.01
+    assert max(errors) < 0.02
+
+
+def test_short_range_beacons_one_heard_no_trilateration_and_a_wide_covariance():
+    bench = Bench(max_range_m=5.0, start=(-2.125, -4.975, -math.pi / 2))
+    bench.step()
+    assert np.all(np.isnan(bench.output("trilateration")))
+    covariance = bench.output("covariance").reshape(3, 3)
+    assert covariance[0, 0] + covariance[1, 1] > 1.0  # a ring around Beacon1: it says so
+
+
+def run(seed, steps=30):
+    bench = Bench(seed)
+    poses = []
+    for _ in range(steps):
+        bench.step((0.02, 0.0, 0.01))
+        poses.append(bench.output("pose"))
+    return np.array(poses)
+
+
+def test_the_same_seed_repeats_the_run_and_another_does_not():
+    a, b, c = run(3), run(3), run(4)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+def test_an_update_does_not_touch_an_earlier_context():
+    bench = Bench()
+    bench.step((0.02, 0.0, 0.0))
+    before = bench.context.Clone()
+    pose = bench.estimator.GetOutputPort("pose").Eval(before).copy()
+    for _ in range(5):
+        bench.step((0.02, 0.0, 0.0))
+    np.testing.assert_array_equal(bench.estimator.GetOutputPort("pose").Eval(before), pose)
+    assert not np.array_equal(bench.output("pose"), pose)
