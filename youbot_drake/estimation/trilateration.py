@@ -81,27 +81,35 @@ def trilaterate(ranges, beacons_xyz, base_height_m: float = BASE_HEIGHT_M, guess
         # Differences of the circle equations |p - c_i|^2 = rho_i^2 are linear in p.
         a = 2.0 * (centres[1:] - centres[0])
         c = rho[0] ** 2 - rho[1:] ** 2 + np.sum(centres[1:] ** 2, axis=1) - np.sum(centres[0] ** 2)
-        if np.linalg.matrix_rank(a) < 2:
+        inverse = _inverse_2x2(a.T @ a)
+        if inverse is None:  # the beacons stand in a line
             return None
-        xy = np.linalg.lstsq(a, c, rcond=None)[0]
+        xy = inverse @ (a.T @ c)
     elif len(r) == 2 and guess_xy is not None:
         crossings = circle_intersections(centres[0], rho[0], centres[1], rho[1])
         xy = crossings[np.argmin(np.linalg.norm(crossings - np.asarray(guess_xy, dtype=float), axis=1))]
     else:
         return None
     dz = base_height_m - b[:, 2]
-    for _ in range(GAUSS_NEWTON_STEPS):
+    for step in range(GAUSS_NEWTON_STEPS + 1):  # the last pass: the Jacobian at the solution
         d = xy - centres
         predicted = np.sqrt(np.sum(d * d, axis=1) + dz * dz)
         jacobian = d / predicted[:, None]  # d predicted / d xy
-        step, *_ = np.linalg.lstsq(jacobian, r - predicted, rcond=None)
-        xy = xy + step
-    d = xy - centres
-    predicted = np.sqrt(np.sum(d * d, axis=1) + dz * dz)
-    jacobian = d / predicted[:, None]
-    information = jacobian.T @ jacobian
-    if np.linalg.cond(information) > 1e12:
-        return None
-    covariance = range_std_m**2 * np.linalg.inv(information)
+        inverse = _inverse_2x2(jacobian.T @ jacobian)
+        if inverse is None:
+            return None
+        if step == GAUSS_NEWTON_STEPS:
+            break
+        xy = xy + inverse @ (jacobian.T @ (r - predicted))
+    covariance = range_std_m**2 * inverse
     residual = float(np.sqrt(np.mean((r - predicted) ** 2)))
     return Trilateration(xy, covariance, residual)
+
+
+def _inverse_2x2(m: np.ndarray) -> np.ndarray | None:
+    """The inverse of a 2 x 2 normal matrix; None when it is too close to singular."""
+    (a, b), (c, d) = m
+    det = a * d - b * c
+    if abs(det) <= 1e-12 * (a + d) ** 2:
+        return None
+    return np.array([[d, -b], [-c, a]]) / det
