@@ -47,7 +47,8 @@ def synthetic_drive(segments, start, max_range_m=math.inf, seed=0, slip_fraction
         for _ in range(round(seconds / DT)):
             true.append(compose_planar(true[-1], twist_displacement(twist, DT)))
             travel = wheel_speeds(twist) * DT
-            odometry.append(integrate_wheels(odometry[-1], travel + rng.standard_normal(4) * slip_fraction * np.abs(travel)))
+            slip = rng.standard_normal(4) * slip_fraction * np.abs(travel)
+            odometry.append(integrate_wheels(odometry[-1], travel + slip))
     true = np.array(true)
     base = np.column_stack([true[:, :2], np.full(len(true), BASE_Z)])
     ranges = np.array([beacon_ranges(p, BEACONS, rng.normal(0.0, 0.01, 3), max_range_m) for p in base])
@@ -296,7 +297,8 @@ def test_short_range_beacons_the_error_stays_within_odometry_drift(west_drive):
     settled = int(23 / DT)
     silent = np.flatnonzero(~heard[settled:]) + settled
     first, last = silent[0], silent[-1]
-    drift = np.linalg.norm(dead_reckoning(west_drive, first - 1, last) - west_drive.true[first - 1:last + 1, :2], axis=1)
+    reckoned = dead_reckoning(west_drive, first - 1, last)
+    drift = np.linalg.norm(reckoned - west_drive.true[first - 1:last + 1, :2], axis=1)
     print(f"1.iii: error at the start {errors[0]:.2f} m (one ring), max after {settled * DT:.0f} s "
           f"{errors[settled:].max() * 100:.1f} cm; over the {(last - first) * DT:.0f} s silent stretch "
           f"{errors[first:last + 1].max() * 100:.1f} cm (entering at {errors[first - 1] * 100:.1f} cm), "

@@ -98,8 +98,8 @@ class ParticleFilterSettings:
                     "rotation_noise_per_m", "rotation_noise_floor_rad"):
             if not getattr(self, key) >= 0:
                 out.append((key, "a standard deviation >= 0", getattr(self, key)))
-        for key in ("beacon_noise_std_m", "range_likelihood_inflation", "compass_noise_std_rad", "range_limit_softness_m",
-                    "seed_spread_factor", "seed_spread_floor_m", "house_size_m", "lost_residual_sigmas"):
+        for key in ("beacon_noise_std_m", "range_likelihood_inflation", "compass_noise_std_rad",
+                    "range_limit_softness_m", "seed_spread_factor", "seed_spread_floor_m", "house_size_m", "lost_residual_sigmas"):
             if not getattr(self, key) > 0:
                 out.append((key, "a positive number", getattr(self, key)))
         if not 0 < self.resample_ess_fraction <= 1:
@@ -144,7 +144,8 @@ class ParticleFilter:
                  base_height_m: float = BASE_HEIGHT_M):
         problems = settings.problems()
         if problems:
-            raise ValueError("ParticleFilterSettings: " + "; ".join(f"{k}: expected {e}, got {v!r}" for k, e, v in problems))
+            raise ValueError("ParticleFilterSettings: "
+                             + "; ".join(f"{k}: expected {e}, got {v!r}" for k, e, v in problems))
         self.settings = settings
         # A Generator, or a seed for one; never fresh entropy: the run must repeat.
         if rng is None:
@@ -185,7 +186,8 @@ class ParticleFilter:
         s = self.settings
         travel = math.hypot(dx, dy)
         translation_std = s.translation_noise_floor_m + s.translation_noise_fraction * travel
-        rotation_std = s.rotation_noise_floor_rad + s.rotation_noise_fraction * abs(dyaw) + s.rotation_noise_per_m * travel
+        rotation_std = (s.rotation_noise_floor_rad + s.rotation_noise_fraction * abs(dyaw)
+                        + s.rotation_noise_per_m * travel)
         noise = self.rng.standard_normal((len(self.yaw), 3))
         step_x = dx + translation_std * noise[:, 0]
         step_y = dy + translation_std * noise[:, 1]
