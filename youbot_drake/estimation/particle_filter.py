@@ -99,7 +99,8 @@ class ParticleFilterSettings:
             if not getattr(self, key) >= 0:
                 out.append((key, "a standard deviation >= 0", getattr(self, key)))
         for key in ("beacon_noise_std_m", "range_likelihood_inflation", "compass_noise_std_rad",
-                    "range_limit_softness_m", "seed_spread_factor", "seed_spread_floor_m", "house_size_m", "lost_residual_sigmas"):
+                    "range_limit_softness_m", "seed_spread_factor", "seed_spread_floor_m", "house_size_m",
+                    "lost_residual_sigmas"):
             if not getattr(self, key) > 0:
                 out.append((key, "a positive number", getattr(self, key)))
         if not 0 < self.resample_ess_fraction <= 1:
