@@ -317,7 +317,8 @@ def match_scan(field: LikelihoodField, guess_pose, angles, ranges, hit, window_x
                 break
 
     # The score surface around the best pose: a quadratic in stencil units z = offset / h.
-    h = np.array([sigma, sigma, sigma / max(float(np.median(np.hypot(*endpoints.T))) if len(endpoints) else 1.0, 0.1)])
+    reach_m = float(np.median(np.hypot(endpoints[:, 0], endpoints[:, 1]))) if len(endpoints) else 1.0
+    h = np.array([sigma, sigma, sigma / max(reach_m, 0.1)])
     z = np.stack(np.meshgrid(*[np.array([-1.0, 0.0, 1.0])] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
     _, scan_scores = objective(best + z * h)
     i, j = np.triu_indices(3)
