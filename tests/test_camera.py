@@ -16,6 +16,7 @@ from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
+from youbot_drake import ticks
 from youbot_drake import youbot_model as ym
 from youbot_drake.scenario import parse_scenario
 from youbot_drake.sensors.camera import CameraSettings, RgbdCamera, add_camera
@@ -241,12 +242,12 @@ def test_no_request_no_capture_and_continuous_mode_in_a_simulation():
     assert quiet.read("capture_count")[0] == 0
     assert np.all(np.isnan(quiet.read("points")))
     assert not quiet.camera.HasOutputPort("color_image")
-    # Continuous, view angle unconnected (the settings' 45 deg): at 0, 0.05 and 0.10 s.
+    # Continuous, view angle unconnected (the settings' 45 deg): each period, ticks.SENSORS_S in.
     busy = Rig(CameraSettings(color=False, mode="continuous"))
     simulator = Simulator(busy.diagram, busy.context)
     simulator.AdvanceTo(0.12)
     assert busy.read("capture_count")[0] == 3
-    assert busy.read("capture_time")[0] == pytest.approx(0.10)
+    assert busy.read("capture_time")[0] == pytest.approx(0.10 + ticks.SENSORS_S)
     # The plant has moved a little in 0.12 s (the arm sags: no driver here), not the view.
     points, expected = busy.read("points").reshape(3, -1), expected_points(math.pi / 4, 0.0)
     seen = ~np.isnan(expected[0])

@@ -9,6 +9,9 @@ input ports are named exactly like the station's sensor outputs they read (`hoku
 
 from pydrake.systems.framework import DiagramBuilder
 
+import math
+
+from youbot_drake.estimation.beacons import BeaconPoseEstimator
 from youbot_drake.estimation.gps import GpsPoseEstimator
 from youbot_drake.mapping.mapper import Mapper, MapperSettings
 from youbot_drake.mission.explore import ExploreSettings
@@ -26,20 +29,30 @@ ALLOWED_SENSORS = {
     "1.ii": {*LIDAR, *BEACONS, "compass.yaw", *ODOMETRY, *ENCODERS},
     "1.iii": {*LIDAR, *BEACONS, "compass.yaw", *ODOMETRY, *ENCODERS},
 }
-LOCALIZATION_MILESTONE = {"gps": "1.i"}
+LOCALIZATION_MILESTONE = {"gps": "1.i", "beacons": "1.ii", "beacons-5m": "1.iii"}
+# How far a beacon is heard in each mode (m): the milestone's rule, for the world and the robot.
+BEACON_RANGE_M = {"gps": math.inf, "beacons": math.inf, "beacons-5m": 5.0}
 
 
 class WiringError(RuntimeError):
     pass
 
 
+def make_estimator(localization: str, period_s: float, seed: int = 0, num_beacons: int = 3):
+    """GPS pass-through (1.i), or the particle filter on beacons, compass and odometry (1.ii, 1.iii)."""
+    if localization == "gps":
+        return GpsPoseEstimator(period_s)
+    return BeaconPoseEstimator(period_s, max_range_m=BEACON_RANGE_M[localization], seed=seed, num_beacons=num_beacons)
+
+
 def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = MapperSettings(),
-                  explore: ExploreSettings = ExploreSettings(), center_xy=(0.0, 0.0)):
+                  explore: ExploreSettings = ExploreSettings(), center_xy=(0.0, 0.0), seed: int = 0,
+                  num_beacons: int = 3):
     """The robot's program for a localization mode; see LOCALIZATION_MILESTONE for the modes."""
     if localization not in LOCALIZATION_MILESTONE:
         raise ValueError(f"unknown localization {localization!r} (expected one of: {', '.join(LOCALIZATION_MILESTONE)})")
     builder = DiagramBuilder()
-    estimator = builder.AddNamedSystem("estimator", GpsPoseEstimator(period_s))
+    estimator = builder.AddNamedSystem("estimator", make_estimator(localization, period_s, seed, num_beacons))
     mapping = builder.AddNamedSystem("mapper", Mapper(period_s, center_xy, mapper))
     mission = builder.AddNamedSystem("mission", MissionStateMachine(period_s, mapper.grid.resolution_m, explore))
     builder.Connect(estimator.GetOutputPort("pose"), mapping.GetInputPort("pose"))
@@ -59,6 +72,8 @@ def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = M
                 exported.add(name)
     builder.ExportOutput(estimator.GetOutputPort("pose"), "estimate.pose")
     builder.ExportOutput(estimator.GetOutputPort("covariance"), "estimate.covariance")
+    if estimator.HasOutputPort("trilateration"):
+        builder.ExportOutput(estimator.GetOutputPort("trilateration"), "estimate.trilateration")
     builder.ExportOutput(mapping.GetOutputPort("grid"), "map.grid")
     builder.ExportOutput(mission.GetOutputPort("youbot.drive_command"), "youbot.drive_command")
     diagram = builder.Build()

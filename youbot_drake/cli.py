@@ -3,7 +3,8 @@
 Commands:
   sim      build the station for a scenario, drive a short scripted motion, write metrics
            (and, with --record, a replay).
-  explore  the robot explores the house on its own and maps it (milestone 1.i with GPS);
+  explore  the robot explores the house on its own and maps it (1.i with GPS, 1.ii/1.iii
+           with beacons through a particle filter);
            writes metrics.json, map.png, map.pgm + map.yaml (and, with --record, a replay).
 
 A user's mistake (bad scenario, unwritable output folder) prints one line and exits 2.
@@ -104,6 +105,9 @@ def run_explore(args) -> dict:
     if args.max_sim_time <= 0:
         raise UsageError(f"--max-sim-time {args.max_sim_time}: expected a positive number of seconds")
     scenario = load_scenario(args.scenario)
+    if args.localization != "gps" and len(scenario.house.beacons) < 3:
+        raise UsageError(f"--localization {args.localization}: scenario {scenario.name!r} has "
+                         f"{len(scenario.house.beacons)} beacons (house.beacons); beacon localization needs 3")
     out = _output_dir(args.out)
     meshcat = make_meshcat() if (args.meshcat or args.record) else None
     if args.meshcat:
@@ -137,7 +141,8 @@ def make_parser() -> argparse.ArgumentParser:
     sim.set_defaults(run=run_sim)
 
     explore = commands.add_parser("explore", help="explore and map the house on its own")
-    explore.add_argument("--localization", default="gps", help="how the robot knows its pose: gps (1.i)")
+    explore.add_argument("--localization", default="gps",
+                         help="how the robot knows its pose: gps (1.i), beacons (1.ii), beacons-5m (1.iii)")
     explore.add_argument("--scenario", default="house_2022",
                          help=f"a scenario name ({', '.join(available_scenarios())}) or a YAML file")
     explore.add_argument("--out", default="out/explore", help="output folder (default out/explore)")

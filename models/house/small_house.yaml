@@ -14,6 +14,10 @@ house:
   - {name: MiddleEast, center_xy: [2.0, 0.0], yaw_deg: 0, length_m: 2.0}
   tables:
   - {name: Table, center_xy: [1.2, 1.6], role: target}
+  beacons:
+  - {name: Beacon1, xyz_m: [0.0, -2.8, 0.05]}
+  - {name: Beacon2, xyz_m: [2.8, 0.6, 0.05]}
+  - {name: Beacon3, xyz_m: [-2.8, 2.0, 0.05]}
 robot_start:
   xy_m: [-1.5, -1.5]
   yaw_deg: 0

@@ -21,7 +21,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
 from youbot_drake import youbot_model as ym
-from youbot_drake.autonomy import LOCALIZATION_MILESTONE, connect_autonomy, make_autonomy
+from youbot_drake.autonomy import BEACON_RANGE_M, LOCALIZATION_MILESTONE, connect_autonomy, make_autonomy
 from youbot_drake.evaluation.true_map import map_quality, true_map
 from youbot_drake.scenario import Scenario
 from youbot_drake.simulation import StationSimulation
@@ -70,16 +70,22 @@ class RobotWallContacts:
 def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> dict:
     milestone = LOCALIZATION_MILESTONE[options.localization]
     scenario.seed = options.seed
+    scenario.sensors.beacons.max_range_m = BEACON_RANGE_M[options.localization]
     truth = true_map(scenario)
     builder = DiagramBuilder()
     station = builder.AddSystem(make_station(scenario, options.meshcat))
-    autonomy = builder.AddSystem(make_autonomy(options.localization, scenario.control_period_s))
+    autonomy = builder.AddSystem(make_autonomy(options.localization, scenario.control_period_s, seed=options.seed,
+                                                num_beacons=len(scenario.house.beacons)))
     connect_autonomy(builder, station, autonomy, milestone)
     period = scenario.control_period_s
     true_log = builder.AddSystem(VectorLogSink(3, publish_period=period))
     estimate_log = builder.AddSystem(VectorLogSink(3, publish_period=period))
     builder.Connect(station.GetOutputPort("ground_truth.youbot_pose"), true_log.get_input_port())
     builder.Connect(autonomy.GetOutputPort("estimate.pose"), estimate_log.get_input_port())
+    trilateration_log = None
+    if autonomy.HasOutputPort("estimate.trilateration"):
+        trilateration_log = builder.AddSystem(VectorLogSink(2, publish_period=period))
+        builder.Connect(autonomy.GetOutputPort("estimate.trilateration"), trilateration_log.get_input_port())
     sim = StationSimulation(builder.Build(), station, scenario)
     replay = None
     if options.record:
@@ -119,7 +125,15 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
     estimated = estimate_log.FindLog(sim.context).data()
     # Both logs sample at the start of each control period, the estimator 1 ms after it
     # (ticks.py): the estimate logged at period k + 1 is of the pose logged at period k.
-    errors = np.linalg.norm(true_path[:2, :-1] - estimated[:2, 1:], axis=0)
+    truth_then = true_path[:, :-1]
+    errors = np.linalg.norm(truth_then[:2] - estimated[:2, 1:], axis=0)
+    yaw_errors = (estimated[2, 1:] - truth_then[2] + np.pi) % (2 * np.pi) - np.pi
+    localization = {"pose_rmse_m": _rms(errors), "pose_p95_m": _p95(errors), "yaw_rmse_deg": math.degrees(_rms(yaw_errors))}
+    if trilateration_log is not None:
+        tri = trilateration_log.FindLog(sim.context).data()[:, 1:]
+        heard = np.all(np.isfinite(tri), axis=0)
+        localization["trilateration_rmse_m"] = _rms(np.linalg.norm(tri[:, heard] - truth_then[:2, heard], axis=0))
+        localization["trilateration_steps"] = int(heard.sum())
     ticks = _tick_seconds(autonomy, period)
     metrics = {
         "milestone": milestone,
@@ -136,13 +150,25 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
         "collision_times_s": contacts.starts,
         "tick_ms_median": float(np.median(ticks) * 1e3),
         "tick_ms_p95": float(np.percentile(ticks, 95) * 1e3),
-        "pose_rmse_m": float(np.sqrt(np.mean(errors**2))),
+        **localization,
         "plans": mission.explorer.plans,
         "blacklisted_goals": len(mission.explorer.blacklist),
         "phases": [[float(t), p] for t, p in mission.history],
     }
     _write_outputs(out, metrics, g, truth, scenario, true_path, estimated, replay)
     return metrics
+
+
+def _rms(values) -> float:
+    values = np.asarray(values)
+    values = values[np.isfinite(values)]
+    return float(np.sqrt(np.mean(values**2))) if values.size else math.nan
+
+
+def _p95(values) -> float:
+    values = np.asarray(values)
+    values = values[np.isfinite(values)]
+    return float(np.percentile(values, 95)) if values.size else math.nan
 
 
 def _tick_seconds(autonomy, period: float) -> np.ndarray:

@@ -13,6 +13,8 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from youbot_drake import ticks
+
 
 @dc.dataclass
 class BeaconSettings:
@@ -50,9 +52,7 @@ class BeaconRangeSensor(LeafSystem):
         self._position = self.DeclareVectorInputPort("base_position", 3)
         self._rng = self.DeclareAbstractState(AbstractValue.Make(np.random.default_rng(seed)))
         self._ranges = self.DeclareDiscreteState(BasicVector(np.full(n, np.nan)))
-        # Sampled when the simulation starts too, so the first control tick has a reading.
-        self.DeclareInitializationUnrestrictedUpdateEvent(self._update)
-        self.DeclarePeriodicUnrestrictedUpdateEvent(settings.period_s, settings.period_s, self._update)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(settings.period_s, ticks.SENSORS_S, self._update)
         self.DeclareVectorOutputPort(
             "ranges", n, self._calc_ranges, prerequisites_of_calc={self.discrete_state_ticket(self._ranges)}
         )

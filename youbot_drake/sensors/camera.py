@@ -9,7 +9,7 @@ for colour, a colour image (512 x 512 by default) with the same view angle. The 
 change at run time (the course went down to pi/64 for precise looks): the render cameras are
 rebuilt when it changes.
 
-When it captures, on each tick (at initialisation, then every period_s from period_s on, and on
+When it captures, on each tick (every period_s at ticks.SENSORS_S after the period's start, and on
 a forced unrestricted update, which tools and tests use through `ExecuteForcedEvents`):
 - mode "continuous": every tick;
 - mode "on_request": on a tick where the `capture` input's value differs from its value at the
@@ -44,6 +44,7 @@ from pydrake.geometry import QueryObject
 from pydrake.systems.framework import EventStatus, LeafSystem
 from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
 
+from youbot_drake import ticks
 from youbot_drake import youbot_model as ym
 from youbot_drake.sensors.rendering import (
     SensorRenderer,
@@ -163,8 +164,7 @@ class RgbdCamera(LeafSystem):
             self.DeclareStateOutputPort("color_image", self._image)
         self.DeclareStateOutputPort("capture_count", self._count)
         self.DeclareStateOutputPort("capture_time", self._time)
-        self.DeclareInitializationUnrestrictedUpdateEvent(self._tick)
-        self.DeclarePeriodicUnrestrictedUpdateEvent(s.period_s, s.period_s, self._tick)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(s.period_s, ticks.SENSORS_S, self._tick)
         self.DeclareForcedUnrestrictedUpdateEvent(self._tick)
 
     @property

@@ -23,8 +23,9 @@ Ports (sensor frame S = the `hokuyo` frame: x forward, y left, z up; the scan pl
   gives rows x, y, z (z = 0); NaN where a ray has no return.
 N = len(strip_yaws_deg) * pixels_per_strip (512 by default).
 
-Timing: a scan at initialisation, then one every period_s from period_s on. A discrete system
-updating at the same instants (the robot's program) reads the scan of the previous tick.
+Timing: a scan every period_s, ticks.SENSORS_S (0.5 ms) after each
+period's start, when the plant and the driver have updated (ticks.py). A discrete system
+updating at the same instant reads the scan of the previous tick; the robot's program ticks later.
 A forced discrete update also scans (for tools and tests: `ExecuteForcedEvents`).
 """
 
@@ -40,6 +41,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageDepth32F
 
+from youbot_drake import ticks
 from youbot_drake import youbot_model as ym
 from youbot_drake.sensors.rendering import (
     R_SENSOR_CAMERA,
@@ -143,8 +145,7 @@ class HokuyoLidar(LeafSystem):
             "angles", n, lambda context, out: out.SetFromVector(self._angles),
             prerequisites_of_calc={self.nothing_ticket()},
         )
-        self.DeclareInitializationDiscreteUpdateEvent(self._scan)
-        self.DeclarePeriodicDiscreteUpdateEvent(settings.period_s, settings.period_s, self._scan)
+        self.DeclarePeriodicDiscreteUpdateEvent(settings.period_s, ticks.SENSORS_S, self._scan)
         self.DeclareForcedDiscreteUpdateEvent(self._scan)
 
     @property

@@ -13,6 +13,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from youbot_drake import ticks
 from youbot_drake.driver import BaseLimits, body_twist
 
 
@@ -68,7 +69,7 @@ class WheelOdometry(LeafSystem):
         # [last true wheel angles (4), measured wheel angles (4), pose (3)]
         self._state = self.DeclareDiscreteState(BasicVector(np.zeros(11)))
         self.DeclareInitializationUnrestrictedUpdateEvent(self._start)
-        self.DeclarePeriodicUnrestrictedUpdateEvent(settings.period_s, settings.period_s, self._update)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(settings.period_s, ticks.SENSORS_S, self._update)
         ticket = {self.discrete_state_ticket(self._state)}
         self.DeclareVectorOutputPort(
             "wheel_angles", 4, lambda c, out: out.SetFromVector(self._read(c)[4:8]), prerequisites_of_calc=ticket
