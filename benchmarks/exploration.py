@@ -20,9 +20,19 @@ TARGETS = {  # (metric, test, target): the navigation issue's, for 1.i with GPS
             ("occupied_precision", lambda v: v >= 0.95, ">= 0.95"), ("occupied_recall", lambda v: v >= 0.95, ">= 0.95"),
             ("collisions", lambda v: v == 0, "0"), ("sim_time_s", lambda v: v <= 180, "<= 180"),
             ("tick_ms_median", lambda v: v < 5, "< 5"), ("realtime_factor", lambda v: v >= 5, ">= 5")],
+    # The localization issue's, for 1.ii and 1.iii (pose_vs_trilateration: pose_rmse / trilateration_rmse).
+    "beacons": [("finished", lambda v: v is True, "true"), ("coverage", lambda v: v >= 0.99, ">= 0.99"),
+                ("occupied_precision", lambda v: v >= 0.95, ">= 0.95"),
+                ("occupied_recall", lambda v: v >= 0.95, ">= 0.95"),
+                ("pose_vs_trilateration", lambda v: v <= 0.5, "<= 0.5"), ("collisions", lambda v: v == 0, "0"),
+                ("tick_ms_median", lambda v: v < 5, "< 5")],
+    "beacons-5m": [("finished", lambda v: v is True, "true"), ("coverage", lambda v: v >= 0.98, ">= 0.98"),
+                   ("pose_rmse_m", lambda v: v <= 0.05, "<= 0.05"), ("collisions", lambda v: v == 0, "0"),
+                   ("tick_ms_median", lambda v: v < 5, "< 5")],
 }
 COLUMNS = ["finished", "sim_time_s", "coverage", "coverage_strict", "occupied_precision", "occupied_recall",
-           "collisions", "path_length_m", "tick_ms_median", "tick_ms_p95", "realtime_factor", "pose_rmse_m"]
+           "collisions", "path_length_m", "tick_ms_median", "tick_ms_p95", "realtime_factor", "pose_rmse_m",
+           "pose_p95_m", "yaw_rmse_deg", "trilateration_rmse_m", "pose_vs_trilateration"]
 
 
 def main(argv=None):
@@ -42,6 +52,9 @@ def main(argv=None):
             run_out = out / f"exploration_{args.localization}" / f"{name}_seed{seed}"
             metrics = run_exploration(load_scenario(name), run_out, ExploreOptions(
                 localization=args.localization, seed=seed, max_sim_time_s=args.max_sim_time, progress_every_s=30))
+            tri = metrics.get("trilateration_rmse_m", float("nan"))
+            metrics["pose_vs_trilateration"] = metrics["pose_rmse_m"] / tri if tri == tri and tri > 0 else float("nan")
+            metrics.setdefault("trilateration_rmse_m", float("nan"))
             runs.append(metrics)
     print(f"\nexploration with {args.localization} (targets: "
           + ", ".join(f"{m} {t}" for m, _, t in TARGETS.get(args.localization, [])) + ")")

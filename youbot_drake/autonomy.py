@@ -55,8 +55,9 @@ def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = M
     estimator = builder.AddNamedSystem("estimator", make_estimator(localization, period_s, seed, num_beacons))
     mapping = builder.AddNamedSystem("mapper", Mapper(period_s, center_xy, mapper))
     mission = builder.AddNamedSystem("mission", MissionStateMachine(period_s, mapper.grid.resolution_m, explore))
-    builder.Connect(estimator.GetOutputPort("pose"), mapping.GetInputPort("pose"))
-    builder.Connect(estimator.GetOutputPort("pose"), mission.GetInputPort("pose"))
+    for port in ("pose", "covariance"):
+        builder.Connect(estimator.GetOutputPort(port), mapping.GetInputPort(port))
+        builder.Connect(estimator.GetOutputPort(port), mission.GetInputPort(port))
     builder.Connect(mapping.GetOutputPort("grid"), mission.GetInputPort("grid"))
     exported = set()
     for system in (estimator, mapping, mission):

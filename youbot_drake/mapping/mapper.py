@@ -9,6 +9,7 @@ from pydrake.systems.framework import LeafSystem
 
 from youbot_drake import ticks
 from youbot_drake.mapping.occupancy_grid import GridSettings, OccupancyGrid
+from youbot_drake.mission.localize import position_std
 from youbot_drake.youbot_model import HOKUYO_OFFSET_XY
 
 
@@ -18,6 +19,9 @@ class MapperSettings:
     max_range_m: float = 5.0
     # The robot stands on its footprint, so that floor is free (the lidar never sees it).
     footprint_radius_m: float = 0.3
+    # No scan is drawn while the estimate's position standard deviation (m) is above this:
+    # a scan at a wrong pose would draw walls where there are none.
+    max_position_std_m: float = 0.15
 
 
 def sensor_pose(base_pose) -> np.ndarray:
@@ -29,14 +33,16 @@ def sensor_pose(base_pose) -> np.ndarray:
 
 
 class Mapper(LeafSystem):
-    """Inputs `pose` [x, y, yaw] and the lidar's `hokuyo.ranges`, `hokuyo.angles`, `hokuyo.hit`.
-    Output `grid` (an OccupancyGrid, centred at `center_xy`), updated every control period."""
+    """Inputs `pose` [x, y, yaw], `covariance` [9] and the lidar's `hokuyo.ranges`,
+    `hokuyo.angles`, `hokuyo.hit`. Output `grid` (an OccupancyGrid, centred at `center_xy`),
+    updated every control period while the estimate is sharp enough."""
 
     def __init__(self, period_s: float, center_xy=(0.0, 0.0), settings: MapperSettings = MapperSettings(),
                  num_rays: int = 512):
         super().__init__()
         self._settings = settings
         self._pose = self.DeclareVectorInputPort("pose", 3)
+        self._covariance = self.DeclareVectorInputPort("covariance", 9)
         self._ranges = self.DeclareVectorInputPort("hokuyo.ranges", num_rays)
         self._angles = self.DeclareVectorInputPort("hokuyo.angles", num_rays)
         self._hit = self.DeclareVectorInputPort("hokuyo.hit", num_rays)
@@ -50,8 +56,11 @@ class Mapper(LeafSystem):
 
     def _update(self, context, state):
         start = time.perf_counter()
-        grid = state.get_mutable_abstract_state(self._grid).get_value()
         pose = self._pose.Eval(context)
+        if not (np.all(np.isfinite(pose))
+                and position_std(self._covariance.Eval(context)) <= self._settings.max_position_std_m):
+            return
+        grid = state.get_mutable_abstract_state(self._grid).get_value()
         grid.update_scan(sensor_pose(pose), self._angles.Eval(context), self._ranges.Eval(context),
                          self._hit.Eval(context) > 0.5, self._settings.max_range_m)
         grid.clear_disc(pose[:2], self._settings.footprint_radius_m)

@@ -12,6 +12,7 @@ import dataclasses as dc
 
 import numpy as np
 
+from youbot_drake.mission.localize import LocalizeSettings
 from youbot_drake.planning.follower import FollowerSettings, follow
 from youbot_drake.planning.grid_planner import Blacklist, ExplorationSettings, next_goal
 from youbot_drake.planning.smoothing import smooth_path, waypoints_to_world
@@ -27,6 +28,7 @@ def _planner_settings() -> ExplorationSettings:
 class ExploreSettings:
     planner: ExplorationSettings = dc.field(default_factory=_planner_settings)
     follower: FollowerSettings = dc.field(default_factory=FollowerSettings)
+    localize: LocalizeSettings = dc.field(default_factory=LocalizeSettings)
     # Replan this often (s): the map grows as the robot drives, and frontiers close.
     replan_period_s: float = 1.0
     # Smoothed segments keep this much more clearance (m) than the planner's radius where they

@@ -7,6 +7,7 @@ and, when its phase is over, an event, which the transition table turns into the
 The commands are outputs of its state, so the plant never calls into Python.
 """
 
+import dataclasses as dc
 import time
 
 import numpy as np
@@ -15,7 +16,20 @@ from pydrake.systems.framework import LeafSystem
 
 from youbot_drake import ticks
 from youbot_drake.mission.explore import Explorer, ExploreSettings
+from youbot_drake.mission.localize import is_localized, wander
 from youbot_drake.mission.transitions import INITIAL_PHASE, next_phase
+
+
+@dc.dataclass
+class Readings:
+    """What the mission reads each tick: the estimate, the map and the raw scan."""
+
+    pose: np.ndarray
+    covariance: np.ndarray
+    grid: object
+    angles: np.ndarray
+    ranges: np.ndarray
+    hit: np.ndarray
 
 
 class Mission:
@@ -31,30 +45,41 @@ class Mission:
     def finished(self) -> bool:
         return self.phase == "navigation_finished"
 
-    def tick(self, t: float, pose, grid, settings: ExploreSettings) -> None:
+    def tick(self, t: float, readings: Readings, settings: ExploreSettings) -> None:
         handler = getattr(self, f"_{self.phase}")
-        event = handler(t, pose, grid, settings)
+        event = handler(t, readings, settings)
         if event is not None:
             self.phase = next_phase(self.phase, event)
             self.history.append((t, self.phase))
 
-    def _explore(self, t, pose, grid, settings):
-        self.drive, finished = self.explorer.step(grid, pose, t, settings)
+    def _localize(self, t, r: Readings, settings):
+        if is_localized(r.pose, r.covariance, settings.localize):
+            self.drive = np.zeros(3)
+            return "localized"
+        self.drive = wander(r.angles, r.ranges, r.hit, settings.localize)
+        return None
+
+    def _explore(self, t, r: Readings, settings):
+        self.drive, finished = self.explorer.step(r.grid, r.pose, t, settings)
         return "no_reachable_frontier" if finished else None
 
-    def _navigation_finished(self, t, pose, grid, settings):
+    def _navigation_finished(self, t, r: Readings, settings):
         self.drive = np.zeros(3)
         return None
 
 
 class MissionStateMachine(LeafSystem):
-    """Inputs `pose` [x, y, yaw] and `grid` (the mapper's). Output `youbot.drive_command`."""
+    """Inputs `pose` [x, y, yaw], `covariance` [9], `grid` (the mapper's) and the lidar's
+    `hokuyo.angles`, `hokuyo.ranges`, `hokuyo.hit`. Output `youbot.drive_command`."""
 
-    def __init__(self, period_s: float, resolution_m: float, explore: ExploreSettings = ExploreSettings()):
+    def __init__(self, period_s: float, resolution_m: float, explore: ExploreSettings = ExploreSettings(),
+                 num_rays: int = 512):
         super().__init__()
         self._settings = explore
         self._pose = self.DeclareVectorInputPort("pose", 3)
+        self._covariance = self.DeclareVectorInputPort("covariance", 9)
         self._grid = self.DeclareAbstractInputPort("grid", AbstractValue.Make(object()))
+        self._scan = [self.DeclareVectorInputPort(f"hokuyo.{n}", num_rays) for n in ("angles", "ranges", "hit")]
         self._mission = self.DeclareAbstractState(AbstractValue.Make(Mission(explore, resolution_m)))
         self.update_seconds: list[float] = []  # wall time of each tick, for the metrics
         self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, ticks.DECISION_S, self._update)
@@ -71,5 +96,7 @@ class MissionStateMachine(LeafSystem):
     def _update(self, context, state):
         start = time.perf_counter()
         mission = state.get_mutable_abstract_state(self._mission).get_value()
-        mission.tick(context.get_time(), self._pose.Eval(context), self._grid.Eval(context), self._settings)
+        readings = Readings(self._pose.Eval(context), self._covariance.Eval(context), self._grid.Eval(context),
+                            *(port.Eval(context) for port in self._scan))
+        mission.tick(context.get_time(), readings, self._settings)
         self.update_seconds.append(time.perf_counter() - start)

@@ -17,9 +17,10 @@ class Transition:
 # The course's seed mission: explore -> navigation finished -> find tables -> find target ->
 # model tables -> grasp/place loop -> done. Phases join the table as they are built.
 TRANSITIONS = (
+    Transition("localize", "localized", "explore"),
     Transition("explore", "no_reachable_frontier", "navigation_finished"),
 )
-INITIAL_PHASE = "explore"
+INITIAL_PHASE = "localize"
 FINAL_PHASES = ("navigation_finished",)
 
 

@@ -1,0 +1,30 @@
+"""The localize phase's core: when the estimate is sharp, and the careful wander until then."""
+
+import math
+
+import numpy as np
+
+from youbot_drake.mission.localize import LocalizeSettings, is_localized, position_std, wander
+
+ANGLES = np.linspace(-2 * math.pi / 3, 2 * math.pi / 3, 512)
+
+
+def test_localized_when_the_position_spread_is_small():
+    sharp, ring = np.diag([1e-4, 1e-4, 1e-6]), np.diag([2.0, 2.0, 1e-6])
+    assert position_std(sharp) < 0.02 and position_std(ring) == 2.0
+    assert is_localized([1.0, 2.0, 0.0], sharp.ravel())
+    assert not is_localized([1.0, 2.0, 0.0], ring.ravel())
+    assert not is_localized([np.nan, np.nan, np.nan], sharp.ravel())
+
+
+def test_wander_heads_for_the_open_side_and_stops_short_of_a_wall():
+    # Open (no hit) to the left, a wall 2 m away elsewhere.
+    ranges = np.where(ANGLES > 0.6, 5.0, 2.0)
+    hit = (ANGLES <= 0.6).astype(float)
+    twist = wander(ANGLES, ranges, hit)
+    assert twist[0] > 0 and twist[2] > 0  # forward, turning left
+    # A wall 0.5 m straight ahead: turn on the spot, towards the open side.
+    near = np.where(np.abs(ANGLES) < 0.6, 0.5, ranges)
+    twist = wander(ANGLES, near, np.ones_like(ANGLES))
+    assert twist[0] == 0.0 and twist[1] == 0.0 and twist[2] > 0
+    assert abs(twist[2]) <= LocalizeSettings().max_yaw_rate_rad_s
