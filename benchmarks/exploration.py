@@ -27,12 +27,15 @@ TARGETS = {  # (metric, test, target): the navigation issue's, for 1.i with GPS
                 ("pose_vs_trilateration", lambda v: v <= 0.5, "<= 0.5"), ("collisions", lambda v: v == 0, "0"),
                 ("tick_ms_median", lambda v: v < 5, "< 5")],
     "beacons-5m": [("finished", lambda v: v is True, "true"), ("coverage", lambda v: v >= 0.98, ">= 0.98"),
-                   ("pose_rmse_m", lambda v: v <= 0.05, "<= 0.05"), ("collisions", lambda v: v == 0, "0"),
+                   ("pose_rmse_m", lambda v: v <= 0.05, "<= 0.05"),
+                   ("pose_rmse_localized_m", lambda v: v <= 0.05, "<= 0.05 (after the localize phase)"),
+                   ("collisions", lambda v: v == 0, "0"),
                    ("tick_ms_median", lambda v: v < 5, "< 5")],
 }
 COLUMNS = ["finished", "sim_time_s", "coverage", "coverage_strict", "occupied_precision", "occupied_recall",
            "collisions", "path_length_m", "tick_ms_median", "tick_ms_p95", "realtime_factor", "pose_rmse_m",
-           "pose_p95_m", "yaw_rmse_deg", "trilateration_rmse_m", "pose_vs_trilateration"]
+           "pose_p95_m", "yaw_rmse_deg", "trilateration_rmse_m", "pose_vs_trilateration", "localized_at_s",
+           "pose_rmse_localized_m", "pose_max_localized_m"]
 
 
 def main(argv=None):

@@ -129,6 +129,11 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
     errors = np.linalg.norm(truth_then[:2] - estimated[:2, 1:], axis=0)
     yaw_errors = (estimated[2, 1:] - truth_then[2] + np.pi) % (2 * np.pi) - np.pi
     localization = {"pose_rmse_m": _rms(errors), "pose_p95_m": _p95(errors), "yaw_rmse_deg": math.degrees(_rms(yaw_errors))}
+    # Once the localize phase is over (at once with GPS or three beacons; 1.iii starts on a ring).
+    localized_at = next((t for t, p in mission.history if p != "localize"), math.inf)
+    after = np.arange(errors.size) * period >= localized_at
+    localization |= {"localized_at_s": localized_at, "pose_rmse_localized_m": _rms(errors[after]),
+                     "pose_max_localized_m": float(np.max(errors[after])) if after.any() else math.nan}
     if trilateration_log is not None:
         tri = trilateration_log.FindLog(sim.context).data()[:, 1:]
         heard = np.all(np.isfinite(tri), axis=0)
