@@ -28,7 +28,11 @@ bench: $(VENV)/.installed
 	$(PY) -m benchmarks.grasp_speed --out $(OUT)/bench
 	$(PY) -m benchmarks.sensor_speed --out $(OUT)/bench
 	$(PY) -m benchmarks.planning_speed --out $(OUT)/bench
+	$(PY) -m benchmarks.filter_speed --out $(OUT)/bench
+	$(PY) -m benchmarks.scan_matching_speed --out $(OUT)/bench
 	$(PY) -m benchmarks.exploration --localization gps --out $(OUT)/bench
+	$(PY) -m benchmarks.exploration --localization beacons --out $(OUT)/bench
+	$(PY) -m benchmarks.exploration --localization beacons-5m --out $(OUT)/bench
 
 ## diagrams: redraw diagrams/ from the built systems
 diagrams: $(VENV)/.installed
