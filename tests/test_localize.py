@@ -23,8 +23,10 @@ def test_wander_heads_for_the_open_side_and_stops_short_of_a_wall():
     hit = (ANGLES <= 0.6).astype(float)
     twist = wander(ANGLES, ranges, hit)
     assert twist[0] > 0 and twist[2] > 0  # forward, turning left
-    # A wall 0.5 m straight ahead: turn on the spot, towards the open side.
-    near = np.where(np.abs(ANGLES) < 0.6, 0.5, ranges)
-    twist = wander(ANGLES, near, np.ones_like(ANGLES))
-    assert twist[0] == 0.0 and twist[1] == 0.0 and twist[2] > 0
-    assert abs(twist[2]) <= LocalizeSettings().max_yaw_rate_rad_s
+    # A wall 0.5 m straight ahead: turn on the spot, always the same way (no dithering),
+    # whichever side is open.
+    for open_side in (1.0, -1.0):
+        near = np.where(np.abs(ANGLES) < 0.6, 0.5, np.where(open_side * ANGLES > 0.6, 5.0, 2.0))
+        twist = wander(ANGLES, near, np.ones_like(ANGLES))
+        assert twist[0] == 0.0 and twist[1] == 0.0
+        assert twist[2] == LocalizeSettings().max_yaw_rate_rad_s

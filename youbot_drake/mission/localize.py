@@ -52,5 +52,7 @@ def wander(angles, ranges, hit, settings: LocalizeSettings = LocalizeSettings())
     yaw_rate = float(np.clip(settings.yaw_gain_per_s * wrap_angle(heading), -settings.max_yaw_rate_rad_s,
                              settings.max_yaw_rate_rad_s))
     if nearest_ahead < settings.clearance_m:
-        return np.array([0.0, 0.0, settings.max_yaw_rate_rad_s if heading >= 0 else -settings.max_yaw_rate_rad_s])
+        # Always the same way: turning towards the open side dithers left and right where
+        # that side flips as the robot turns (measured: stuck for good beside a table).
+        return np.array([0.0, 0.0, settings.max_yaw_rate_rad_s])
     return np.array([settings.speed_m_s * float(np.cos(heading)), 0.0, yaw_rate])
