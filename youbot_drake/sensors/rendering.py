@@ -20,6 +20,8 @@ So a principal point at (width / 2, height / 2) gives a symmetric image; CameraI
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 from pydrake.geometry import (
     ClippingRange,
@@ -43,6 +45,16 @@ RENDERER = "sensors"
 # Drake's camera frame C (z forward, x right, y down) in a sensor frame S (x forward, y left,
 # z up): C's axes are S's -y, -z and x.
 R_SENSOR_CAMERA = RotationMatrix(RollPitchYaw(-np.pi / 2, 0.0, -np.pi / 2))
+
+
+def _make_engine():
+    # Mesa's llvmpipe (the CPU renderer here) splits each frame over worker threads; for the
+    # lidar's 256 x 2 strips on 2 cores the hand-off costs more than it saves. Rendering on the
+    # calling thread measured 8.1-8.3x real time for the driving scene against 6.4-7.7x
+    # (benchmarks/station_speed.py's route, A/B in one session). It must be set before the
+    # first GL context; a value the user set wins.
+    os.environ.setdefault("LP_NUM_THREADS", "0")
+    return MakeRenderEngineVtk(render_params())
 
 
 def render_params() -> RenderEngineVtkParams:
@@ -71,7 +83,7 @@ class SensorRenderer:
 
     def __init__(self, plant, scene_graph, youbot, hide_robot: bool = True):
         inspector = scene_graph.model_inspector()
-        self.engine = MakeRenderEngineVtk(render_params())
+        self.engine = _make_engine()
         hidden = set()
         if hide_robot:
             hidden = {plant.GetBodyFrameIdIfExists(b) for b in plant.GetBodyIndices(youbot)} - {None}
