@@ -25,9 +25,10 @@ class LocalizeSettings:
     # Keep this much free range (m) in a cone of +/- cone_rad ahead, or turn on the spot.
     clearance_m: float = 0.9
     cone_rad: float = 0.5
-    # The open direction is chosen among rays within this angle of straight ahead (rad),
-    # so the robot bends its path rather than turning back.
-    search_rad: float = 1.6
+    # The open direction is chosen among rays within this angle of straight ahead (rad): the
+    # robot bends its path, but never so far that it turns back into what blocked it (a wider
+    # search dithered: turned away from a table, then back to the open side behind it).
+    search_rad: float = 0.8
 
 
 def position_std(covariance) -> float:
@@ -55,4 +56,4 @@ def wander(angles, ranges, hit, settings: LocalizeSettings = LocalizeSettings())
         # Always the same way: turning towards the open side dithers left and right where
         # that side flips as the robot turns (measured: stuck for good beside a table).
         return np.array([0.0, 0.0, settings.max_yaw_rate_rad_s])
-    return np.array([settings.speed_m_s * float(np.cos(heading)), 0.0, yaw_rate])
+    return np.array([settings.speed_m_s * max(float(np.cos(heading)), 0.0), 0.0, yaw_rate])
