@@ -322,14 +322,20 @@ def desired_state(plant, youbot, arm, base_velocity=(0.0, 0.0, 0.0), finger=ym.F
     return np.array([wanted[n][0] for n in names] + [wanted[n][1] for n in names])
 
 
-@pytest.fixture(scope="module")
-def simulation():
-    diagram, plant, _, youbot = build(time_step=1e-3)
+def at_rest_fingers_open(time_step=1e-3):
+    """A diagram of the model alone, the arm at rest and the fingers wide open."""
+    diagram, plant, _, youbot = build(time_step=time_step)
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyMutableContextFromRoot(context)
     set_arm(plant, plant_context, youbot, ym.REST_POSE_RAD)
     for name in ym.FINGER_JOINTS:
         plant.GetJointByName(name, youbot).set_translation(plant_context, ym.FINGER_TRAVEL_M)
+    return diagram, context, plant, youbot, plant_context
+
+
+@pytest.fixture(scope="module")
+def simulation():
+    diagram, context, plant, youbot, plant_context = at_rest_fingers_open()
     return Simulator(diagram, context), plant, youbot, plant_context
 
 
@@ -362,12 +368,7 @@ def test_base_tracks_a_commanded_velocity(simulation):
 
 
 def test_fingers_close_at_about_4_cm_per_second():
-    diagram, plant, _, youbot = build(time_step=1e-3)
-    context = diagram.CreateDefaultContext()
-    plant_context = plant.GetMyMutableContextFromRoot(context)
-    set_arm(plant, plant_context, youbot, ym.REST_POSE_RAD)
-    for name in ym.FINGER_JOINTS:
-        plant.GetJointByName(name, youbot).set_translation(plant_context, ym.FINGER_TRAVEL_M)
+    diagram, context, plant, youbot, plant_context = at_rest_fingers_open()
     plant.get_desired_state_input_port(youbot).FixValue(
         plant_context, desired_state(plant, youbot, ym.REST_POSE_RAD, finger=0.0)
     )
