@@ -307,3 +307,13 @@ def test_short_range_beacons_the_error_stays_within_odometry_drift(west_drive):
     assert covariances[0, 0, 0] + covariances[0, 1, 1] > 1.0  # ... and the covariance says so
     assert errors[settled:].max() < 0.1
     assert np.all(errors[first:last + 1] <= errors[first - 1] + 2 * drift[1:] + 0.03)
+
+
+def test_weigh_by_another_reading_moves_the_estimate_towards_it():
+    pf = ParticleFilter(ParticleFilterSettings(n_particles=500), 3)
+    pf.initialize(np.array([4.0, np.nan, np.nan]), np.array([[0, 0, 0.05], [9, 0, 0.05], [0, 9, 0.05]]), 0.0)
+    target = pf.xy[0].copy()
+    # A reading that likes particles near one point of the ring (a scan match, say).
+    pf.weigh(-0.5 * np.sum((pf.xy - target) ** 2, axis=1) / 0.05**2)
+    xy, _, covariance = pf.estimate()
+    assert np.linalg.norm(xy - target) < 0.1 and covariance[0, 0] + covariance[1, 1] < 0.05

@@ -11,7 +11,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 import math
 
-from youbot_drake.estimation.beacons import BeaconPoseEstimator
+from youbot_drake.estimation.beacons import BeaconPoseEstimator, ScanMatchingSettings
 from youbot_drake.estimation.gps import GpsPoseEstimator
 from youbot_drake.mapping.mapper import Mapper, MapperSettings
 from youbot_drake.mission.explore import ExploreSettings
@@ -42,7 +42,11 @@ def make_estimator(localization: str, period_s: float, seed: int = 0, num_beacon
     """GPS pass-through (1.i), or the particle filter on beacons, compass and odometry (1.ii, 1.iii)."""
     if localization == "gps":
         return GpsPoseEstimator(period_s)
-    return BeaconPoseEstimator(period_s, max_range_m=BEACON_RANGE_M[localization], seed=seed, num_beacons=num_beacons)
+    # With short-range beacons half the house hears none: the lidar against the map carries
+    # the estimate there.
+    scan_matching = ScanMatchingSettings() if localization == "beacons-5m" else None
+    return BeaconPoseEstimator(period_s, max_range_m=BEACON_RANGE_M[localization], seed=seed, num_beacons=num_beacons,
+                               scan_matching=scan_matching)
 
 
 def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = MapperSettings(),
@@ -59,6 +63,8 @@ def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = M
         builder.Connect(estimator.GetOutputPort(port), mapping.GetInputPort(port))
         builder.Connect(estimator.GetOutputPort(port), mission.GetInputPort(port))
     builder.Connect(mapping.GetOutputPort("grid"), mission.GetInputPort("grid"))
+    if estimator.HasInputPort("grid"):  # scan matching: the estimator reads the map it helps build
+        builder.Connect(mapping.GetOutputPort("grid"), estimator.GetInputPort("grid"))
     exported = set()
     for system in (estimator, mapping, mission):
         for i in range(system.num_input_ports()):

@@ -218,6 +218,13 @@ class ParticleFilter:
         if self.lost_count >= s.lost_steps:
             self._recover(ranges, beacons, heard, yaw)
 
+    def weigh(self, log_likelihood) -> None:
+        """Weighs the particles by any other reading's log-likelihood [N] (the lidar against
+        the map, say), then resamples if the weights have grown uneven."""
+        self._require_initialized()
+        self.log_weights = _normalised(self.log_weights + np.asarray(log_likelihood, dtype=float))
+        self.resample()
+
     def effective_sample_size(self) -> float:
         return float(1.0 / np.sum(np.exp(2.0 * self.log_weights)))
 
