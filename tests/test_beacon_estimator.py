@@ -135,3 +135,50 @@ def test_an_update_does_not_touch_an_earlier_context():
         bench.step((0.02, 0.0, 0.0))
     np.testing.assert_array_equal(bench.estimator.GetOutputPort("pose").Eval(before), pose)
     assert not np.array_equal(bench.output("pose"), pose)
+
+
+def test_with_scan_matching_it_reads_the_map_and_the_scan_and_stays_on_the_pose():
+    from pydrake.common.value import AbstractValue  # noqa: F401  (the grid port is abstract)
+    from pydrake.systems.analysis import Simulator as _Simulator
+
+    from youbot_drake.estimation.beacons import ScanMatchingSettings
+    from youbot_drake.mapping.mapper import sensor_pose
+    from youbot_drake.mapping.occupancy_grid import OccupancyGrid
+
+    beacons = np.array([[0.0, -1.9, 0.05], [1.9, 0.0, 0.05], [-1.9, 1.5, 0.05]])
+    pose = np.array([0.3, -0.2, 0.4])
+    angles = np.linspace(-2.0, 2.0, 512)
+
+    def room_scan(base_pose):
+        """Exact ranges to the walls of a 4 x 4 m room around the origin."""
+        x, y, yaw = sensor_pose(base_pose)
+        d = np.stack([np.cos(yaw + angles), np.sin(yaw + angles)])
+        with np.errstate(divide="ignore"):
+            tx = np.where(d[0] > 0, (2.0 - x) / d[0], (-2.0 - x) / d[0])
+            ty = np.where(d[1] > 0, (2.0 - y) / d[1], (-2.0 - y) / d[1])
+        return np.minimum(tx, ty)
+
+    grid = OccupancyGrid(center_xy=(0.0, 0.0))
+    for k in range(5):  # the map, drawn from the true pose
+        grid.update_scan(sensor_pose(pose), angles, room_scan(pose), np.ones(512, bool), 5.0)
+    system = BeaconPoseEstimator(0.05, scan_matching=ScanMatchingSettings(min_occupied_cells=50), seed=2)
+    assert all(system.HasInputPort(p) for p in ("grid", "hokuyo.angles", "hokuyo.ranges", "hokuyo.hit"))
+    context = system.CreateDefaultContext()
+    ranges = np.linalg.norm(beacons - [pose[0], pose[1], 0.096], axis=1)
+    system.GetInputPort("beacons.ranges").FixValue(context, ranges)
+    system.GetInputPort("beacons.positions").FixValue(context, beacons.ravel())
+    system.GetInputPort("compass.yaw").FixValue(context, [pose[2]])
+    system.GetInputPort("odometry.pose").FixValue(context, np.zeros(3))
+    system.GetInputPort("grid").FixValue(context, grid)
+    system.GetInputPort("hokuyo.angles").FixValue(context, angles)
+    system.GetInputPort("hokuyo.ranges").FixValue(context, room_scan(pose))
+    system.GetInputPort("hokuyo.hit").FixValue(context, np.ones(512))
+    simulator = _Simulator(system, context)
+    simulator.AdvanceTo(1.0)
+    estimate = system.GetOutputPort("pose").Eval(context)
+    # Within 5 cm, not the 1 cm the beacons alone give here: the likelihood field puts a wall at
+    # its cells' centres, half a cell (2.5 cm) beyond a face on a cell edge, and the scan pulls
+    # the estimate by about that much (measured 3.7 cm). This is why the autonomy leaves scan
+    # matching off for now.
+    assert np.linalg.norm(estimate[:2] - pose[:2]) < 0.05
+    assert system.update_seconds  # it ran

@@ -38,13 +38,18 @@ class WiringError(RuntimeError):
     pass
 
 
-def make_estimator(localization: str, period_s: float, seed: int = 0, num_beacons: int = 3):
+def make_estimator(localization: str, period_s: float, seed: int = 0, num_beacons: int = 3,
+                   scan_matching: bool = False):
     """GPS pass-through (1.i), or the particle filter on beacons, compass and odometry (1.ii, 1.iii)."""
     if localization == "gps":
         return GpsPoseEstimator(period_s)
-    # With short-range beacons half the house hears none: the lidar against the map carries
-    # the estimate there.
-    scan_matching = ScanMatchingSettings() if localization == "beacons-5m" else None
+    # With short-range beacons half the house hears none, and the lidar against the map could
+    # carry the estimate there. It is off: weighing the particles by the map they draw fed
+    # their errors back (house_2022 1.iii, seeds 0, 2: pose error after localizing 1.8 -> 10 cm
+    # and 2.7 -> 8.6 cm, occupied precision 1.00 -> 0.59 and 0.78), though it kept seed 1 off
+    # the walls (7 collisions -> 0). The map's walls sit half a cell off (update_scan puts a
+    # face on a cell edge into the cell beyond), a likely cause; see the closing notes.
+    scan_matching = ScanMatchingSettings() if scan_matching else None
     return BeaconPoseEstimator(period_s, max_range_m=BEACON_RANGE_M[localization], seed=seed, num_beacons=num_beacons,
                                scan_matching=scan_matching)
 
