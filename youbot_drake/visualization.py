@@ -7,9 +7,17 @@ from pathlib import Path
 from pydrake.geometry import Meshcat, MeshcatParams, MeshcatVisualizer
 
 
+# Where the view starts: above the south edge of a 15 m house, looking at its middle, so the
+# whole house is in sight (the default camera sits at the origin, inside the walls).
+OVERVIEW_CAMERA_M = ((0.0, -13.0, 14.0), (0.0, -1.0, 0.0))
+
+
 def make_meshcat() -> Meshcat:
     """A Meshcat server on a free local port (so parallel runs and tests don't collide)."""
-    return Meshcat(MeshcatParams(host="localhost", port=0))
+    meshcat = Meshcat(MeshcatParams(host="localhost", port=0))
+    camera, target = OVERVIEW_CAMERA_M
+    meshcat.SetCameraPose(camera, target)
+    return meshcat
 
 
 def visualizer_of(diagram) -> MeshcatVisualizer:
