@@ -176,9 +176,7 @@ def test_with_scan_matching_it_reads_the_map_and_the_scan_and_stays_on_the_pose(
     simulator = _Simulator(system, context)
     simulator.AdvanceTo(1.0)
     estimate = system.GetOutputPort("pose").Eval(context)
-    # Within 5 cm, not the 1 cm the beacons alone give here: the likelihood field puts a wall at
-    # its cells' centres, half a cell (2.5 cm) beyond a face on a cell edge, and the scan pulls
-    # the estimate by about that much (measured 3.7 cm). This is why the autonomy leaves scan
-    # matching off for now.
-    assert np.linalg.norm(estimate[:2] - pose[:2]) < 0.05
+    # The field measures distances to where the walls were seen in their cells: with cell
+    # centres instead (the faces here lie on cell edges) the scan pulled it 3.7 cm off.
+    assert np.linalg.norm(estimate[:2] - pose[:2]) < 0.015
     assert system.update_seconds  # it ran

@@ -40,9 +40,10 @@ class ScanMatchingSettings:
     rebuild_period_s: float = 1.0
     max_rays: int = 32
     effective_rays: float = 8.0
-    # 32 rays, bilinear: 64 rays cost the control tick 2 ms more (median 5.7 ms, over the
-    # 5 ms budget); nearest-cell lookups were cheaper still but mapped walls less sharply.
-    interpolation: str = "bilinear"
+    # 32 rays: 64 cost the control tick 2 ms more (median 5.7 ms, over the 5 ms budget).
+    # "surface": distances to where walls were seen in their cells (bilinear, on cell centres,
+    # pulled the estimate half a cell into faces that lie on cell edges).
+    interpolation: str = "surface"
     # Only once the estimate is this sharp (m, position std), as the mapper.
     max_position_std_m: float = 0.15
     # A map with fewer occupied cells than this says too little to weigh by.

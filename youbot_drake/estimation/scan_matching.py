@@ -118,10 +118,19 @@ class LikelihoodField:
             pad = int(math.ceil(settings.max_distance_m / self.resolution_m)) + 1
             window = (slice(max(rows[0] - pad, 0), rows[-1] + pad + 1),
                       slice(max(cols[0] - pad, 0), cols[-1] + pad + 1))
-            distance = ndimage.distance_transform_edt(~occupied[window], sampling=self.resolution_m)
+            distance, nearest = ndimage.distance_transform_edt(~occupied[window], sampling=self.resolution_m,
+                                                               return_indices=True)
             local = settings.log_likelihood_at(distance).astype(np.float32)
             local[~seen[window]] = self.floor
             self.log_likelihood[window] = local
+            # For "surface" lookups: each cell's nearest occupied cell's mean hit point.
+            self._surface = np.full((n_rows, n_cols, 2), np.nan)
+            hits = grid.hit_points()[window]
+            near_points = hits[nearest[0], nearest[1]]
+            near_points[~seen[window] | (distance >= settings.max_distance_m)] = np.nan
+            self._surface[window] = near_points
+        else:
+            self._surface = np.full((n_rows, n_cols, 2), np.nan)
         self._padded = padded
         self._flat = padded.reshape(-1)
 
@@ -140,6 +149,16 @@ class LikelihoodField:
         xy = np.asarray(xy)
         n_rows, n_cols = self.shape
         res = self.resolution_m
+        if interpolation == "surface":
+            # The exact distance to the nearest occupied cell's mean hit point (where its wall
+            # was seen), not to its centre: no half-cell pull towards the cells' centres.
+            col = np.floor((xy[..., 0] - self.lower_left_xy[0]) / res).astype(np.intp)
+            row = np.floor((xy[..., 1] - self.lower_left_xy[1]) / res).astype(np.intp)
+            inside = (row >= 0) & (row < n_rows) & (col >= 0) & (col < n_cols)
+            near = self._surface[np.clip(row, 0, n_rows - 1), np.clip(col, 0, n_cols - 1)]
+            d = np.linalg.norm(xy - near, axis=-1)
+            d = np.where(inside & np.isfinite(d), d, np.inf)
+            return self.settings.log_likelihood_at(d).astype(np.float32)
         width = n_cols + 2
         # Coordinates in padded cells: padded cell j's centre is at j.
         u = (xy[..., 0] - self.lower_left_xy[0]) / res + 0.5
@@ -149,7 +168,7 @@ class LikelihoodField:
             row = np.clip(np.floor(v + 0.5), 0, n_rows + 1).astype(np.intp)
             return self._flat[row * width + col]
         if interpolation != "bilinear":
-            raise ValueError(f"interpolation: expected 'bilinear' or 'nearest', got {interpolation!r}")
+            raise ValueError(f"interpolation: expected 'bilinear', 'nearest' or 'surface', got {interpolation!r}")
         np.clip(u, 0, n_cols + 1, out=u)
         np.clip(v, 0, n_rows + 1, out=v)
         c0 = np.minimum(u.astype(np.intp), n_cols)  # floor, as u >= 0

@@ -93,6 +93,10 @@ class OccupancyGrid:
         half = settings.size_m / 2
         self.lower_left_xy = (self.center_xy[0] - half, self.center_xy[1] - half)
         self.logodds = np.zeros((n, n), dtype=np.float32)
+        # Where in each cell the hits fell (their sum, m, and count): a wall's face lies
+        # anywhere in its cell, and a cell's centre would misplace it by up to half a cell.
+        self.hit_sum_xy = np.zeros((n * n, 2))
+        self.hit_count = np.zeros(n * n)
         # Scratch for update_scan: duplicate removal (all False between calls; one dummy cell
         # past the end), and the ray samples' work arrays.
         self._touched = np.zeros(n * n + 1, dtype=bool)
@@ -194,7 +198,11 @@ class OccupancyGrid:
         hu = u0 + du[hit] * reach[hit]
         hv = v0 + dv[hit] * reach[hit]
         inside = (hu >= 0) & (hu < n_cols) & (hv >= 0) & (hv < n_rows)
-        ended = np.unique(hv[inside].astype(np.intp) * n_cols + hu[inside].astype(np.intp))
+        ends = hv[inside].astype(np.intp) * n_cols + hu[inside].astype(np.intp)
+        ended = np.unique(ends)
+        points = np.column_stack([hu[inside], hv[inside]]) * res + self.lower_left_xy
+        np.add.at(self.hit_sum_xy, ends, points)
+        np.add.at(self.hit_count, ends, 1.0)
 
         touched = self._touched
         touched[crossed] = True
@@ -213,6 +221,14 @@ class OccupancyGrid:
             self._scratch = (np.empty(size, np.float32), np.empty(size, np.float32), np.empty(size, bool),
                              np.empty(size, np.int32), np.empty(size, np.int32))
         return tuple(b[:size].reshape(n_rays, n_steps) for b in self._scratch)
+
+    def hit_points(self) -> np.ndarray:
+        """(rows, cols, 2) mean position (m) of the hits in each cell; the cell's centre where
+        none fell (a map read from a file, or a cell never hit)."""
+        centres = self.cell_to_world(np.stack(np.indices(self.shape), axis=-1)).reshape(-1, 2)
+        count = self.hit_count[:, None]
+        mean = np.where(count > 0, self.hit_sum_xy / np.maximum(count, 1.0), centres)
+        return mean.reshape(*self.shape, 2)
 
     def clear_disc(self, center_xy, radius_m: float) -> None:
         """One free observation of every cell whose centre lies within radius_m of center_xy.
