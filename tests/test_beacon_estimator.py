@@ -158,7 +158,9 @@ def test_with_scan_matching_it_reads_the_map_and_the_scan_and_stays_on_the_pose(
             ty = np.where(d[1] > 0, (2.0 - y) / d[1], (-2.0 - y) / d[1])
         return np.minimum(tx, ty)
 
-    grid = OccupancyGrid(center_xy=(0.0, 0.0))
+    from youbot_drake.mapping.occupancy_grid import GridSettings
+
+    grid = OccupancyGrid(GridSettings(track_hits=True), center_xy=(0.0, 0.0))
     for k in range(5):  # the map, drawn from the true pose
         grid.update_scan(sensor_pose(pose), angles, room_scan(pose), np.ones(512, bool), 5.0)
     system = BeaconPoseEstimator(0.05, scan_matching=ScanMatchingSettings(min_occupied_cells=50), seed=2)

@@ -9,6 +9,7 @@ input ports are named exactly like the station's sensor outputs they read (`hoku
 
 from pydrake.systems.framework import DiagramBuilder
 
+import dataclasses as dc
 import math
 
 from youbot_drake.estimation.beacons import BeaconPoseEstimator, ScanMatchingSettings
@@ -56,12 +57,15 @@ def make_estimator(localization: str, period_s: float, seed: int = 0, num_beacon
 
 def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = MapperSettings(),
                   explore: ExploreSettings = ExploreSettings(), center_xy=(0.0, 0.0), seed: int = 0,
-                  num_beacons: int = 3):
+                  num_beacons: int = 3, scan_matching: bool = False):
     """The robot's program for a localization mode; see LOCALIZATION_MILESTONE for the modes."""
     if localization not in LOCALIZATION_MILESTONE:
         raise ValueError(f"unknown localization {localization!r} (expected one of: {', '.join(LOCALIZATION_MILESTONE)})")
     builder = DiagramBuilder()
-    estimator = builder.AddNamedSystem("estimator", make_estimator(localization, period_s, seed, num_beacons))
+    estimator = builder.AddNamedSystem("estimator", make_estimator(localization, period_s, seed, num_beacons,
+                                                                   scan_matching))
+    if scan_matching:  # the estimator reads where in their cells the walls were seen
+        mapper = dc.replace(mapper, grid=dc.replace(mapper.grid, track_hits=True))
     mapping = builder.AddNamedSystem("mapper", Mapper(period_s, center_xy, mapper))
     mission = builder.AddNamedSystem("mission", MissionStateMachine(period_s, mapper.grid.resolution_m, explore))
     for port in ("pose", "covariance"):

@@ -57,6 +57,9 @@ class GridSettings:
     # One hit makes a cell occupied, one ray through it free.
     occupied_above_logodds: float = 0.5
     free_below_logodds: float = -0.3
+    # Keep where in each cell the hits fell (for scan matching against the map); it costs the
+    # mapper a few per cent, so only when asked.
+    track_hits: bool = False
 
     @property
     def cells_per_side(self) -> int:
@@ -95,8 +98,9 @@ class OccupancyGrid:
         self.logodds = np.zeros((n, n), dtype=np.float32)
         # Where in each cell the hits fell (their sum, m, and count): a wall's face lies
         # anywhere in its cell, and a cell's centre would misplace it by up to half a cell.
-        self.hit_sum_xy = np.zeros((n * n, 2))
-        self.hit_count = np.zeros(n * n)
+        cells = n * n if settings.track_hits else 0
+        self.hit_sum_xy = np.zeros((cells, 2), dtype=np.float32)
+        self.hit_count = np.zeros(cells, dtype=np.float32)
         # Scratch for update_scan: duplicate removal (all False between calls; one dummy cell
         # past the end), and the ray samples' work arrays.
         self._touched = np.zeros(n * n + 1, dtype=bool)
@@ -200,9 +204,10 @@ class OccupancyGrid:
         inside = (hu >= 0) & (hu < n_cols) & (hv >= 0) & (hv < n_rows)
         ends = hv[inside].astype(np.intp) * n_cols + hu[inside].astype(np.intp)
         ended = np.unique(ends)
-        points = np.column_stack([hu[inside], hv[inside]]) * res + self.lower_left_xy
-        np.add.at(self.hit_sum_xy, ends, points)
-        np.add.at(self.hit_count, ends, 1.0)
+        if self.settings.track_hits:
+            points = np.column_stack([hu[inside], hv[inside]]) * res + self.lower_left_xy
+            np.add.at(self.hit_sum_xy, ends, points)
+            np.add.at(self.hit_count, ends, 1.0)
 
         touched = self._touched
         touched[crossed] = True
@@ -224,8 +229,10 @@ class OccupancyGrid:
 
     def hit_points(self) -> np.ndarray:
         """(rows, cols, 2) mean position (m) of the hits in each cell; the cell's centre where
-        none fell (a map read from a file, or a cell never hit)."""
+        none fell, or where hits are not tracked (settings.track_hits; a map read from a file)."""
         centres = self.cell_to_world(np.stack(np.indices(self.shape), axis=-1)).reshape(-1, 2)
+        if not self.settings.track_hits:
+            return centres.reshape(*self.shape, 2)
         count = self.hit_count[:, None]
         mean = np.where(count > 0, self.hit_sum_xy / np.maximum(count, 1.0), centres)
         return mean.reshape(*self.shape, 2)
