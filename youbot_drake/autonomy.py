@@ -7,10 +7,10 @@ input ports are named exactly like the station's sensor outputs they read (`hoku
 `check_wiring` refuses any input the milestone does not allow (ground truth never is).
 """
 
-from pydrake.systems.framework import DiagramBuilder
-
 import dataclasses as dc
 import math
+
+from pydrake.systems.framework import DiagramBuilder
 
 from youbot_drake.estimation.beacons import BeaconPoseEstimator, ScanMatchingSettings
 from youbot_drake.estimation.gps import GpsPoseEstimator
@@ -45,11 +45,13 @@ def make_estimator(localization: str, period_s: float, seed: int = 0, num_beacon
     if localization == "gps":
         return GpsPoseEstimator(period_s)
     # With short-range beacons half the house hears none, and the lidar against the map could
-    # carry the estimate there. It is off: weighing the particles by the map they draw fed
-    # their errors back (house_2022 1.iii, seeds 0, 2: pose error after localizing 1.8 -> 10 cm
-    # and 2.7 -> 8.6 cm, occupied precision 1.00 -> 0.59 and 0.78), though it kept seed 1 off
-    # the walls (7 collisions -> 0). The map's walls sit half a cell off (update_scan puts a
-    # face on a cell edge into the cell beyond), a likely cause; see the closing notes.
+    # carry the estimate there (`scan_matching`). It is off: weighing the particles by the map
+    # they draw fed their errors back (house_2022 1.iii, seeds 0, 2: pose error after
+    # localizing 1.8 -> 10 cm and 2.7 -> 8.6 cm, occupied precision 1.00 -> 0.59 and 0.78),
+    # though it kept seed 1 off the walls (7 collisions -> 0). Distances to where walls were
+    # seen in their cells (the field's "surface" lookup) removed a half-cell pull in a static
+    # room (3.7 -> 0.9 cm) but not the feedback: the scan, tempered to 8 rays, far outweighs
+    # one beacon. Weighing the two is the next step.
     scan_matching = ScanMatchingSettings() if scan_matching else None
     return BeaconPoseEstimator(period_s, max_range_m=BEACON_RANGE_M[localization], seed=seed, num_beacons=num_beacons,
                                scan_matching=scan_matching)
