@@ -50,8 +50,9 @@ def make_estimator(localization: str, period_s: float, seed: int = 0, num_beacon
     # localizing 1.8 -> 10 cm and 2.7 -> 8.6 cm, occupied precision 1.00 -> 0.59 and 0.78),
     # though it kept seed 1 off the walls (7 collisions -> 0). Distances to where walls were
     # seen in their cells (the field's "surface" lookup) removed a half-cell pull in a static
-    # room (3.7 -> 0.9 cm) but not the feedback: the scan, tempered to 8 rays, far outweighs
-    # one beacon. Weighing the two is the next step.
+    # room (3.7 -> 0.9 cm) but not the feedback (8-10 cm), nor did tempering the scan to 2
+    # effective rays instead of 8 (7-11 cm): not the weighting alone. Next: compare the scan's
+    # likelihood at the true and at the estimated pose along a run.
     scan_matching = ScanMatchingSettings() if scan_matching else None
     return BeaconPoseEstimator(period_s, max_range_m=BEACON_RANGE_M[localization], seed=seed, num_beacons=num_beacons,
                                scan_matching=scan_matching)
