@@ -3,7 +3,6 @@
 import math
 
 import numpy as np
-import pytest
 from pydrake.systems.analysis import Simulator
 
 from youbot_drake import ticks
@@ -138,7 +137,6 @@ def test_an_update_does_not_touch_an_earlier_context():
 
 
 def test_with_scan_matching_it_reads_the_map_and_the_scan_and_stays_on_the_pose():
-    from pydrake.common.value import AbstractValue  # noqa: F401  (the grid port is abstract)
     from pydrake.systems.analysis import Simulator as _Simulator
 
     from youbot_drake.estimation.beacons import ScanMatchingSettings

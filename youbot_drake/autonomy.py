@@ -22,7 +22,6 @@ LIDAR = ("hokuyo.ranges", "hokuyo.angles", "hokuyo.hit", "hokuyo.points")
 ODOMETRY = ("odometry.pose", "odometry.wheel_angles")
 ENCODERS = ("youbot.arm_position_measured", "youbot.gripper_opening_measured", "youbot.camera_yaw_measured")
 BEACONS = ("beacons.ranges", "beacons.positions")
-CAMERA = ("camera.points", "camera.color_image", "camera.capture_count", "camera.capture_time")
 
 # MILESTONES.md: what the robot's software may read.
 ALLOWED_SENSORS = {

@@ -53,14 +53,6 @@ from youbot_drake.sensors.gps import gps_and_compass
 from youbot_drake.sensors.odometry import WheelOdometry
 from youbot_drake.sensors.rendering import SensorRenderer
 
-GROUND_TRUTH_PORTS = (
-    "ground_truth.youbot_pose",
-    "ground_truth.plant_state",
-    "ground_truth.body_poses",
-    "ground_truth.contact_results",
-    "ground_truth.query_object",
-)
-
 
 def add_world(plant, scenario: Scenario):
     """Adds the youBot, the house, the objects and the extra models; returns the youBot."""

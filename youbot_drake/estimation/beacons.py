@@ -28,6 +28,7 @@ from youbot_drake import ticks
 from youbot_drake.estimation.particle_filter import ParticleFilter, ParticleFilterSettings, relative_pose
 from youbot_drake.estimation.scan_matching import LikelihoodField, LikelihoodFieldSettings, scan_log_likelihood
 from youbot_drake.estimation.trilateration import trilaterate
+from youbot_drake.planar import position_std
 from youbot_drake.youbot_model import BASE_HEIGHT_M
 
 
@@ -126,7 +127,7 @@ class BeaconPoseEstimator(LeafSystem):
         is sharp enough for the map to mean anything (the mapper draws only then, too)."""
         s = self._scan_matching
         _, _, covariance = estimate.filter.estimate()
-        if math.sqrt(max(covariance[0, 0] + covariance[1, 1], 0.0)) > s.max_position_std_m:
+        if position_std(covariance) > s.max_position_std_m:
             return
         t = context.get_time()
         if t - estimate.field_built_at >= s.rebuild_period_s:

@@ -1,7 +1,7 @@
 """Milestone 1.i's estimator: the GPS position and the compass yaw, passed through."""
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
 from youbot_drake import ticks
 

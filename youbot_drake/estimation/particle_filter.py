@@ -57,6 +57,7 @@ from youbot_drake.estimation.trilateration import (
     circle_intersections, horizontal_ranges, predicted_ranges, trilaterate,
 )
 from youbot_drake.youbot_model import BASE_HEIGHT_M
+from youbot_drake.planar import wrap_angle  # noqa: F401  (also this module's API)
 
 
 @dc.dataclass
@@ -110,11 +111,6 @@ class ParticleFilterSettings:
         if not 0 < self.recovery_fraction <= 1:
             out.append(("recovery_fraction", "a fraction in (0, 1]", self.recovery_fraction))
         return out
-
-
-def wrap_angle(angle):
-    """Angles wrapped to [-pi, pi)."""
-    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
 
 
 def relative_pose(previous, current) -> np.ndarray:

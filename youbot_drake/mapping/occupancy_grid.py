@@ -243,7 +243,6 @@ class OccupancyGrid:
         For the robot's own footprint: it stands there, so that floor is free, though the lidar
         (0.23 m ahead of the base centre, blind behind) never sees it.
         """
-        res = self.settings.resolution_m
         lo = np.maximum(self.world_to_cell(np.asarray(center_xy, float) - radius_m), 0)
         hi = np.minimum(self.world_to_cell(np.asarray(center_xy, float) + radius_m) + 1, self.shape)
         if np.any(hi <= lo):

@@ -12,7 +12,7 @@ import dataclasses as dc
 
 import numpy as np
 
-from youbot_drake.planning.follower import wrap_angle
+from youbot_drake.planar import position_std, wrap_angle
 
 
 @dc.dataclass(frozen=True)
@@ -29,11 +29,6 @@ class LocalizeSettings:
     # robot bends its path, but never so far that it turns back into what blocked it (a wider
     # search dithered: turned away from a table, then back to the open side behind it).
     search_rad: float = 0.8
-
-
-def position_std(covariance) -> float:
-    c = np.asarray(covariance, dtype=float).reshape(3, 3)
-    return float(np.sqrt(max(c[0, 0] + c[1, 1], 0.0)))
 
 
 def is_localized(pose, covariance, settings: LocalizeSettings = LocalizeSettings()) -> bool:

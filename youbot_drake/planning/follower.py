@@ -11,6 +11,8 @@ import math
 
 import numpy as np
 
+from youbot_drake.planar import wrap_angle
+
 
 @dc.dataclass(frozen=True)
 class FollowerSettings:
@@ -25,10 +27,6 @@ class FollowerSettings:
     full_speed_heading_rad: float = math.radians(30)
     # ... and none beyond this one (the lidar is blind behind its 240 deg).
     blind_heading_rad: float = math.radians(100)
-
-
-def wrap_angle(a):
-    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 
 
 def _closest_arclength(path: np.ndarray, xy: np.ndarray) -> tuple[float, np.ndarray]:

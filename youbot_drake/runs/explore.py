@@ -23,6 +23,7 @@ from pydrake.systems.primitives import VectorLogSink
 from youbot_drake import youbot_model as ym
 from youbot_drake.autonomy import BEACON_RANGE_M, LOCALIZATION_MILESTONE, connect_autonomy, make_autonomy
 from youbot_drake.evaluation.true_map import map_quality, true_map
+from youbot_drake.planar import wrap_angle
 from youbot_drake.scenario import Scenario
 from youbot_drake.simulation import StationSimulation
 from youbot_drake.station import make_station
@@ -127,7 +128,7 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
     # (ticks.py): the estimate logged at period k + 1 is of the pose logged at period k.
     truth_then = true_path[:, :-1]
     errors = np.linalg.norm(truth_then[:2] - estimated[:2, 1:], axis=0)
-    yaw_errors = (estimated[2, 1:] - truth_then[2] + np.pi) % (2 * np.pi) - np.pi
+    yaw_errors = wrap_angle(estimated[2, 1:] - truth_then[2])
     localization = {"pose_rmse_m": _rms(errors), "pose_p95_m": _p95(errors), "yaw_rmse_deg": math.degrees(_rms(yaw_errors))}
     # Once the localize phase is over (at once with GPS or three beacons; 1.iii starts on a ring).
     localized_at = next((t for t, p in mission.history if p != "localize"), math.inf)
