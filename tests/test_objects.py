@@ -1,0 +1,282 @@
+"""Objects on tables from depth points: clouds ray-cast from the scenario's objects and tables.
+
+A small pinhole depth camera is ray-cast here against the objects of house_2022 (boxes and
+cylinders at their scenario poses), the table top and the floor: each pixel keeps its nearest
+hit (so objects hide one another and only faces turned to the camera are seen), plus 1 mm of
+noise; a pixel that sees nothing is a NaN row, as the robot's camera gives. Only these tests
+read the scenario; the perception sees the points alone.
+"""
+
+import math
+import time
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from youbot_drake.perception.objects import (
+    ObjectEstimate,
+    classify_table,
+    cluster_objects,
+    min_area_rectangle,
+    points_on_table,
+)
+from youbot_drake.perception.tables import TABLE_HEIGHT_M
+from youbot_drake.scenario import load_scenario
+
+TABLE_RADIUS_M = 0.4
+NOISE_M = 0.001
+# The robot's camera: on the base, 0.226 m above the floor, looking level (youbot.sdf).
+ROBOT_CAMERA_Z_M = 0.226
+
+
+def pinhole_rays(eye, target, fov_deg, pixels):
+    """Unit rays (pixels^2, 3) of a square pinhole camera at eye looking at target."""
+    forward = np.subtract(target, eye) / np.linalg.norm(np.subtract(target, eye))
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    focal = (pixels / 2) / math.tan(math.radians(fov_deg) / 2)
+    u = (np.arange(pixels) + 0.5 - pixels / 2) / focal
+    uu, vv = np.meshgrid(u, u)
+    rays = forward + uu.reshape(-1, 1) * right - vv.reshape(-1, 1) * up
+    return rays / np.linalg.norm(rays, axis=1, keepdims=True)
+
+
+def hit_box(eye, rays, center, rotation, size):
+    """Distance along each ray to an oriented box (slab test in its frame), inf if missed."""
+    o = (np.asarray(eye) - center) @ rotation
+    d = rays @ rotation
+    half = np.asarray(size) / 2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1, t2 = (-half - o) / d, (half - o) / d
+    near = np.nanmax(np.minimum(t1, t2), axis=1)
+    far = np.nanmin(np.maximum(t1, t2), axis=1)
+    return np.where((far >= near) & (near > 0), near, np.inf)
+
+
+def hit_cylinder(eye, rays, center, rotation, diameter, height):
+    """Distance along each ray to a capped cylinder (axis its frame's z), inf if missed."""
+    o = (np.asarray(eye) - center) @ rotation
+    d = rays @ rotation
+    r, h = diameter / 2, height / 2
+    a = d[:, 0] ** 2 + d[:, 1] ** 2
+    b = 2 * (o[0] * d[:, 0] + o[1] * d[:, 1])
+    c = o[0] ** 2 + o[1] ** 2 - r ** 2
+    disc = b ** 2 - 4 * a * c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        side = (-b - np.sqrt(disc)) / (2 * a)
+        side_ok = (disc >= 0) & (side > 0) & (np.abs(o[2] + side * d[:, 2]) <= h)
+        best = np.where(side_ok, side, np.inf)
+        for cap in (-h, h):
+            t = (cap - o[2]) / d[:, 2]
+            x, y = o[0] + t * d[:, 0], o[1] + t * d[:, 1]
+            best = np.where((t > 0) & (x ** 2 + y ** 2 <= r ** 2) & (t < best), t, best)
+    return best
+
+
+def depth_points(scene_objects, tables_xy, eye, target, fov_deg=60.0, pixels=160, rng=None):
+    """The world points (pixels^2, 3) one depth image gives: nearest hit of objects, table tops,
+    floor; NaN rows where a ray meets nothing."""
+    rays = pinhole_rays(eye, target, fov_deg, pixels)
+    eye = np.asarray(eye, float)
+    nearest = np.full(len(rays), np.inf)
+    for obj in scene_objects:
+        rotation = Rotation.from_euler("xyz", obj.rpy_deg, degrees=True).as_matrix()
+        if obj.shape == "box":
+            t = hit_box(eye, rays, np.asarray(obj.xyz_m), rotation, obj.size_m)
+        else:
+            t = hit_cylinder(eye, rays, np.asarray(obj.xyz_m), rotation, obj.size_m[0], obj.size_m[2])
+        nearest = np.minimum(nearest, t)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for plane_z, discs in ((TABLE_HEIGHT_M, tables_xy), (0.0, None)):
+            t = (plane_z - eye[2]) / rays[:, 2]
+            xy = eye[:2] + t[:, None] * rays[:, :2]
+            ok = t > 0
+            if discs is not None:
+                ok &= np.any([np.hypot(*(xy - c).T) <= TABLE_RADIUS_M for c in discs], axis=0)
+            nearest = np.where(ok & (t < nearest), t, nearest)
+    points = eye + nearest[:, None] * rays
+    points[~np.isfinite(nearest)] = np.nan
+    if rng is not None:
+        points += rng.normal(0.0, NOISE_M, points.shape)
+    return points
+
+
+def views_around(table_xy, distance_m, height_m, azimuths_deg, target_z=TABLE_HEIGHT_M + 0.05):
+    """(eye, target) of cameras round a table, distance_m from its centre, looking at it."""
+    out = []
+    for a in np.radians(azimuths_deg):
+        eye = (table_xy[0] + distance_m * math.cos(a), table_xy[1] + distance_m * math.sin(a), height_m)
+        out.append((eye, (table_xy[0], table_xy[1], target_z)))
+    return out
+
+
+def cloud(scene_objects, table_xy, views, seed=0, **camera):
+    rng = np.random.default_rng(seed)
+    return np.concatenate([depth_points(scene_objects, [table_xy], eye, target, rng=rng, **camera)
+                           for eye, target in views])
+
+
+def true_height(obj):
+    """The top of an object above the table top: its box's corners' highest z."""
+    rotation = Rotation.from_euler("xyz", obj.rpy_deg, degrees=True).as_matrix()
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    corners = signs * np.asarray(obj.size_m) / 2
+    return obj.xyz_m[2] + (corners @ rotation.T)[:, 2].max() - TABLE_HEIGHT_M
+
+
+def match(estimates, scene_objects):
+    """Each scene object with the estimate nearest it in x, y (one to one)."""
+    pairs = []
+    for obj in scene_objects:
+        nearest = min(estimates, key=lambda e: np.hypot(*(e.center_xyz[:2] - obj.xyz_m[:2])))
+        pairs.append((obj, nearest))
+    assert len({id(e) for _, e in pairs}) == len(pairs), "two objects matched one cluster"
+    return pairs
+
+
+def yaw_error_deg(estimate: ObjectEstimate, obj) -> float:
+    error = (math.degrees(estimate.yaw_rad) - obj.rpy_deg[2] + 45.0) % 90.0 - 45.0
+    return abs(error)
+
+
+@pytest.fixture(scope="module")
+def house():
+    scenario = load_scenario("house_2022")
+    tables = {t.name: np.array(t.center_xy) for t in scenario.house.tables}
+    by_table = {name: [o for o in scenario.house.objects if o.table == name] for name in tables}
+    return tables, by_table
+
+
+@pytest.fixture(scope="module")
+def table1_cloud(house):
+    """Four views round table 1, 0.9 m from its centre and 0.5 m up (0.6-1.2 m from the
+    objects), 160 x 160 at 60 deg: 4-8 mm between points on the objects."""
+    tables, by_table = house
+    t1 = tables["Table1"]
+    return cloud(by_table["Table1"], t1, views_around(t1, 0.9, 0.5, (20, 110, 200, 290)))
+
+
+def assert_table1_estimates(estimates, scene_objects, centre_m=0.01, height_m=0.01, yaw_deg=5.0):
+    assert len(estimates) == 5
+    for obj, est in match(estimates, scene_objects):
+        centre_error = np.linalg.norm(est.center_xyz - obj.xyz_m)
+        assert centre_error <= centre_m, (obj.name, est, centre_error)
+        assert abs(est.height_m - true_height(obj)) <= height_m, (obj.name, est)
+        assert est.shape == obj.shape, (obj.name, est)
+        assert not est.lying
+        if obj.shape == "box":
+            assert yaw_error_deg(est, obj) <= yaw_deg, (obj.name, est)
+            assert -math.pi / 4 <= est.yaw_rad < math.pi / 4
+            assert np.allclose(est.footprint_m, obj.size_m[:2], atol=0.01), (obj.name, est)
+        else:
+            assert est.yaw_rad == 0.0 and abs(est.footprint_m[0] - obj.size_m[0]) <= 0.01, (obj.name, est)
+
+
+def test_points_on_table_keeps_what_stands_on_it(house, table1_cloud):
+    tables, _ = house
+    on = points_on_table(table1_cloud, tables["Table1"])
+    assert len(on) > 1000 and not np.isnan(on).any()
+    assert np.all(on[:, 2] >= TABLE_HEIGHT_M + 0.01)
+    assert np.all(np.hypot(*(on[:, :2] - tables["Table1"]).T) <= TABLE_RADIUS_M + 0.03)
+    assert np.isnan(table1_cloud).any()  # the raw cloud has pixels that saw nothing
+    # The table top and the floor are most of what the camera sees.
+    assert len(on) < 0.5 * np.isfinite(table1_cloud[:, 0]).sum()
+
+
+def test_the_five_objects_of_table_1(house, table1_cloud):
+    """The raw cloud, NaN rows, floor and table top (z = 0.185 + noise) included."""
+    _, by_table = house
+    assert_table1_estimates(cluster_objects(table1_cloud), by_table["Table1"])
+
+
+def test_the_five_objects_of_table_1_seen_level_by_the_robots_camera(house):
+    """The robot's own camera is level, 4 cm above the table top: it sees no object's top but
+    the sides from four places round the table; the tops are the side faces' upper edges."""
+    tables, by_table = house
+    views = [(eye[:2] + (ROBOT_CAMERA_Z_M,), (*target[:2], ROBOT_CAMERA_Z_M))
+             for eye, target in views_around(tables["Table1"], 1.0, ROBOT_CAMERA_Z_M, (20, 110, 200, 290))]
+    points = points_on_table(cloud(by_table["Table1"], tables["Table1"], views, seed=1), tables["Table1"])
+    assert_table1_estimates(cluster_objects(points), by_table["Table1"])
+
+
+def test_a_sparse_cloud_of_table_1_still_holds_five_objects(house):
+    """One 32 x 32 image at 45 deg from 1 m away and 0.5 m up (about 2.5 cm between points):
+    the five clusters, their centres within 3 cm and their heights within 2.5 cm; shape and yaw
+    are not determined from so few points."""
+    tables, by_table = house
+    t1 = tables["Table1"]
+    eye = (t1[0] - 1.0, t1[1] + 0.25, 0.5)
+    points = points_on_table(cloud(by_table["Table1"], t1, [(eye, (*t1, TABLE_HEIGHT_M))],
+                                   fov_deg=45.0, pixels=32), t1)
+    assert len(points) < 150
+    estimates = cluster_objects(points, camera_xy=eye[:2])
+    assert len(estimates) == 5
+    for obj, est in match(estimates, by_table["Table1"]):
+        assert np.linalg.norm(est.center_xyz[:2] - obj.xyz_m[:2]) <= 0.03, (obj.name, est)
+        assert abs(est.height_m - true_height(obj)) <= 0.025, (obj.name, est)
+
+
+def test_each_object_of_table_2_alone_lying_tilted_or_upright(house):
+    """The hard table's objects one at a time (together they touch): the lying boxes lie along
+    x, the tilted box is neither lying nor upright-sized."""
+    tables, by_table = house
+    t2 = tables["Table2"]
+    for obj in by_table["Table2"]:
+        views = views_around(t2, 0.9, 0.5, (60, 150, 240, 330))
+        points = points_on_table(cloud([obj], t2, views, seed=3), t2)
+        (est,) = cluster_objects(points)
+        assert np.linalg.norm(est.center_xyz - obj.xyz_m) <= 0.01, (obj.name, est)
+        assert abs(est.height_m - true_height(obj)) <= 0.01, (obj.name, est)
+        assert est.shape == obj.shape, (obj.name, est)
+        lying = obj.rpy_deg[1] == 90
+        assert est.lying == lying, (obj.name, est)
+        if lying:  # its long side (size z) along world x: yaw 0, footprint (along x, along y)
+            assert abs(est.yaw_rad) <= math.radians(5)
+            np.testing.assert_allclose(est.footprint_m, (obj.size_m[2], obj.size_m[0]), atol=0.01)
+
+
+def test_table_2_is_packed_table_1_spread_and_an_empty_top_empty(house, table1_cloud):
+    tables, by_table = house
+    t2 = tables["Table2"]
+    table2_cloud = cloud(by_table["Table2"], t2, views_around(t2, 0.9, 0.5, (60, 150, 240, 330)), seed=2)
+    target = tables["TargetTable"]
+    empty_cloud = cloud([], target, views_around(target, 0.9, 0.5, (0, 120, 240)))
+    assert classify_table(points_on_table(table1_cloud, tables["Table1"]), tables["Table1"]) == "spread"
+    assert classify_table(points_on_table(table2_cloud, t2), t2) == "packed"
+    on_target = points_on_table(empty_cloud, tables["TargetTable"], min_height_m=-0.01)
+    assert len(on_target) > 1000  # the top's own points, which do not count
+    assert classify_table(on_target, tables["TargetTable"]) == "empty"
+    # The packed objects touch: the clusters hold all five, in fewer groups, all on the pile.
+    estimates = cluster_objects(points_on_table(table2_cloud, t2))
+    assert 1 <= len(estimates) <= 5
+    assert sum(e.num_points for e in estimates) > 1000
+    assert all(np.hypot(*(e.center_xyz[:2] - (-1.025, -5.75))) <= 0.15 for e in estimates)
+
+
+def test_min_area_rectangle_of_a_turned_square_and_a_disc():
+    rng = np.random.default_rng(4)
+    turn = Rotation.from_euler("z", 20, degrees=True).as_matrix()[:2, :2]
+    square = rng.uniform(-0.025, 0.025, (400, 2)) @ turn.T
+    center, sides, angle, fill = min_area_rectangle(square + (1.0, 2.0))
+    np.testing.assert_allclose(center, (1.0, 2.0), atol=0.002)
+    np.testing.assert_allclose(sides, (0.05, 0.05), atol=0.003)
+    assert abs(math.degrees(angle) - 20.0) < 2.0 and fill > 0.95
+    t = rng.uniform(0, 2 * math.pi, 400)
+    disc = 0.025 * np.sqrt(rng.uniform(0, 1, 400))[:, None] * np.column_stack([np.cos(t), np.sin(t)])
+    assert 0.7 < min_area_rectangle(disc)[3] < 0.85
+
+
+def test_cluster_objects_takes_nan_rows_and_nothing(house):
+    assert cluster_objects(np.full((10, 3), np.nan)) == []
+    assert cluster_objects(np.empty((0, 3))) == []
+
+
+def test_cluster_objects_is_quick(house, table1_cloud):
+    """About 2500 points on the table: 20-30 ms measured (a generous bound for a shared machine)."""
+    tables, _ = house
+    points = points_on_table(table1_cloud, tables["Table1"])
+    start = time.perf_counter()
+    cluster_objects(points)
+    assert time.perf_counter() - start < 1.0

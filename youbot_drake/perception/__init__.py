@@ -1,0 +1,1 @@
+"""What the robot makes of its sensors: round tables in the map, objects in the depth points."""
