@@ -4,8 +4,9 @@ They may read ground truth (they stand in for a person at the controls); the rob
 program never uses this module.
 
 Besides the short demonstration `scripted_motion`, a scripted grasp in joint space: a base
-pose beside a table (`base_pose_beside`), arm configurations from Drake's InverseKinematics
-on the station's plant (`arm_configuration`), and the timed pick-lift-hold (`grasp_script`).
+pose beside a table (`base_pose_beside`, from manipulation/grasping.py, which the robot's
+own program uses too), arm configurations from Drake's InverseKinematics on the station's
+plant (`arm_configuration`), and the timed pick-lift-hold (`grasp_script`).
 """
 
 from __future__ import annotations
@@ -20,6 +21,14 @@ from pydrake.solvers import Solve
 from pydrake.trajectories import PiecewisePolynomial
 
 from youbot_drake import youbot_model as ym
+from youbot_drake.manipulation import grasping
+from youbot_drake.manipulation.grasping import (  # noqa: F401 (chassis_clearance_m: scripted's name, as before)
+    BasePose,
+    SideGrasp,
+    base_pose_beside,
+    chassis_clearance_m,
+)
+from youbot_drake.manipulation.kinematics import IkFailure
 
 
 def scripted_motion(t: float):
@@ -38,91 +47,15 @@ def scripted_motion(t: float):
 # Where the base stands
 
 
-# The youBot's footprint and arm mount in its base frame (YOUBOT.md): the J0 axis is 0.166 m
-# behind the base centre, on the centre line.
-ARM_BASE_X_M = -0.166
-CHASSIS_HALF_LENGTH_M = 0.29
-CHASSIS_HALF_WIDTH_M = 0.19
-
-
-@dc.dataclass(frozen=True)
-class BasePose:
-    """The base centre in the world (m) and its yaw (rad, body x forward)."""
-
-    x_m: float
-    y_m: float
-    yaw_rad: float
-
-    @property
-    def yaw_deg(self) -> float:
-        return math.degrees(self.yaw_rad)
-
-    def arm_base_xy(self) -> np.ndarray:
-        c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
-        return np.array([self.x_m + c * ARM_BASE_X_M, self.y_m + s * ARM_BASE_X_M])
+# BasePose, chassis_clearance_m and base_pose_beside live in manipulation/grasping.py (the
+# robot's own program uses them); this is the ground-truth glue.
 
 
 def approach_yaw(obj, table_xy) -> float:
-    """World yaw (rad) of the horizontal direction in which the gripper moves in on an object.
-
-    Towards the table's centre, so the robot stands outside the table. For a box, the
-    nearest of its four face normals instead: the fingers then close on two opposite faces
-    (a side grasp closes them horizontally, across the approach).
-    """
-    inward = math.atan2(table_xy[1] - obj.xyz_m[1], table_xy[0] - obj.xyz_m[0])
-    if obj.shape != "box" or abs(obj.rpy_deg[0]) > 1 or abs(obj.rpy_deg[1]) > 1:
-        return inward
-    yaw = math.radians(obj.rpy_deg[2])
-    normals = [yaw + k * math.pi / 2 for k in range(4)]
-    return min(normals, key=lambda a: abs(math.remainder(a - inward, 2 * math.pi)))
-
-
-def chassis_clearance_m(pose: BasePose, table_xy, table_radius_m: float) -> float:
-    """Horizontal gap between the chassis (a rectangle) and a round table (negative: overlap)."""
-    c, s = math.cos(pose.yaw_rad), math.sin(pose.yaw_rad)
-    dx, dy = table_xy[0] - pose.x_m, table_xy[1] - pose.y_m
-    local = np.array([c * dx + s * dy, -s * dx + c * dy])
-    nearest = np.clip(local, [-CHASSIS_HALF_LENGTH_M, -CHASSIS_HALF_WIDTH_M],
-                      [CHASSIS_HALF_LENGTH_M, CHASSIS_HALF_WIDTH_M])
-    return float(np.linalg.norm(local - nearest) - table_radius_m)
-
-
-def base_pose_beside(table_xy, object_xy, approach_yaw_rad: float, reach_m: float = 0.44,
-                     table_radius_m: float = 0.4, side: str = "left",
-                     min_clearance_m: float = 0.05) -> BasePose:
-    """A base pose beside a table from which the arm reaches the object sideways.
-
-    The arm base stands `reach_m` from the object (horizontally), back along the approach
-    direction, and the base turns its `side` to the table, so the arm works at J0 = +/-90 deg,
-    far from J0's +/-169 deg limits.
-
-    Why a side grasp, and so this pose: table 1's objects stand 0.04-0.09 m inside the
-    table's edge, with their centres only 0.03-0.05 m above its top. Gripper down (a top
-    grasp) the wrist is 0.207 m above the tip, so lifting 10 cm puts it 0.28 m above J1:
-    the arm (0.29 m from J1 to J3) would have to stand nearly straight up, which only
-    reaches within about 0.1 m of J0, inside the chassis. Approaching from the side, pitched
-    down a little (`SideGrasp`), every phase from pre-grasp to lifted solves for reaches of
-    0.42-0.46 m from the J0 axis (measured on table 1's four upright objects; 0.44 m is the
-    middle of that band, and the course grasped at 0.2-0.5 m from the arm base). The rear
-    is no good: the arm base is only 0.124 m inside the chassis' rear edge, so the object
-    would be too close, and J0 stops short of 180 deg. The side edge is 0.19 m off the J0
-    axis, which leaves 0.15-0.21 m between chassis and table at the default reach.
-    Raises ValueError if the chassis would come closer to the table than `min_clearance_m`.
-    """
-    if side not in ("left", "right"):
-        raise ValueError(f"side: expected 'left' or 'right', got {side!r}")
-    u = np.array([math.cos(approach_yaw_rad), math.sin(approach_yaw_rad)])
-    arm_base = np.asarray(object_xy[:2], dtype=float) - reach_m * u
-    # The object on the base's left (body +y) or right (body -y).
-    yaw = approach_yaw_rad - math.pi / 2 if side == "left" else approach_yaw_rad + math.pi / 2
-    yaw = math.remainder(yaw, 2 * math.pi)
-    centre = arm_base - ARM_BASE_X_M * np.array([math.cos(yaw), math.sin(yaw)])
-    pose = BasePose(float(centre[0]), float(centre[1]), yaw)
-    gap = chassis_clearance_m(pose, table_xy, table_radius_m)
-    if gap < min_clearance_m:
-        raise ValueError(f"base pose {pose} leaves {gap * 1e3:.0f} mm between chassis and table "
-                         f"(at least {min_clearance_m * 1e3:.0f} mm wanted): reach further")
-    return pose
+    """`grasping.approach_yaw` for a scenario object, from its ground truth: a box that does
+    not stand upright has no yaw to approach along (the table's centre it is)."""
+    upright = abs(obj.rpy_deg[0]) <= 1 and abs(obj.rpy_deg[1]) <= 1
+    return grasping.approach_yaw(obj.xyz_m, obj.shape, math.radians(obj.rpy_deg[2]) if upright else None, table_xy)
 
 
 def _object_and_table(scenario, object_name: str):
@@ -173,10 +106,6 @@ def ik_context(station, base: BasePose):
         if joint.num_positions() > 0 and not (joint.model_instance() == youbot and joint.name() in arm):
             joint.Lock(plant_context)
     return plant, plant_context
-
-
-class IkFailure(RuntimeError):
-    """No arm configuration reaches the requested gripper pose."""
 
 
 def arm_configuration(plant, plant_context, gripper_tip_target, approach_direction, finger_axis=None,
@@ -240,20 +169,6 @@ class GraspTiming:
     sample_s: float = 0.1
 
 
-@dc.dataclass(frozen=True)
-class SideGrasp:
-    """The gripper's path: it approaches horizontally, pitched down a little, in a straight
-    line of `approach_m` to the grasp point, then lifts straight up `lift_m`."""
-
-    # Pitching the approach down lifts the wrist and palm clear of the table top.
-    pitch_down_rad: float = math.radians(20.0)
-    approach_m: float = 0.08
-    lift_m: float = 0.10
-    # The tip (the pads' centre) stays this far above the table top at least (m), so the
-    # pads and the palm below it clear the table.
-    min_height_above_table_m: float = 0.035
-
-
 @dc.dataclass
 class GraspScript:
     """A timed pick-lift-hold: `command(t)` gives the arm targets (rad) and the gripper
@@ -284,7 +199,7 @@ def side_grasp_point(obj, table, grasp: SideGrasp = SideGrasp()) -> np.ndarray:
     """Where the gripper tip closes on an upright object: its centre, raised if need be to
     keep the gripper clear of the table top."""
     x, y, z = obj.xyz_m
-    return np.array([x, y, max(z, table.height_m + grasp.min_height_above_table_m)])
+    return np.array([x, y, grasping.tip_height_for(z, table.height_m, grasp)])
 
 
 def grasp_script(station, scenario, object_name: str, base: BasePose | None = None,
