@@ -184,7 +184,7 @@ def check_motions(motions, start_q):
     for m in motions:
         np.testing.assert_allclose(m.start_q, q_prev, atol=1e-9, err_msg=m.name)
         ts = np.linspace(0.0, m.duration_s, int(m.duration_s / 0.01) + 2)
-        qs = np.array([m.q_at(t) for t in ts])
+        qs = np.array([m.arm_at(t) for t in ts])
         assert np.all(qs >= lo - 1e-9) and np.all(qs <= hi + 1e-9), m.name
         speed = np.abs(np.diff(qs, axis=0)) / np.diff(ts)[:, None]
         assert speed.max() < 1.5, f"{m.name}: {speed.max():.2f} rad/s"
@@ -221,17 +221,40 @@ def test_the_pick_motions_are_continuous_within_limits_and_clear_of_the_table(pi
     # a 1 mm box, the spline between them adds a little).
     X_WB = world_from_base(base.as_array())
     for m, d in ((plan.approach, plan.approach_W), (plan.lift, np.array([0.0, 0.0, 1.0]))):
-        p = np.array([(X_WB @ kin.tip_in_base(m.q_at(t))).translation()
+        p = np.array([(X_WB @ kin.tip_in_base(m.arm_at(t))).translation()
                       for t in np.linspace(0, m.duration_s, 40)])
         off_line = np.linalg.norm(np.cross(p - plan.grasp_tip_W, d), axis=1)
         assert off_line.max() < 1.5e-3, m.name
     # Carried: J1 + J2 + J3 (the gripper's pitch) never changes once the object is held, so it
     # stays upright; the fingers stay horizontal (J4 = 0).
-    held = np.array([m.q_at(t) for m in (plan.lift, plan.to_carry) for t in np.linspace(0, m.duration_s, 50)])
+    held = np.array([m.arm_at(t) for m in (plan.lift, plan.to_carry) for t in np.linspace(0, m.duration_s, 50)])
     pitch = held[:, 1:4].sum(axis=1)
     assert pitch.max() - pitch.min() < math.radians(0.5)
     assert np.abs(held[:, 4]).max() < math.radians(0.5)
     np.testing.assert_allclose(plan.to_carry.end_q, g.carry_configuration(kin), atol=1e-9)
+
+
+def test_after_a_miss_the_retreat_backs_out_along_the_approach(picks):
+    _, _, plan = picks["redCylinder"]
+    np.testing.assert_allclose(plan.retreat.start_q, plan.approach.end_q, atol=1e-12)
+    np.testing.assert_allclose(plan.retreat.end_q, plan.approach.start_q, atol=1e-12)
+    mid = plan.approach.duration_s * 0.3
+    np.testing.assert_allclose(plan.retreat.arm_at(mid), plan.approach.arm_at(plan.approach.duration_s - mid))
+    assert plan.retreat.gripper_m == ym.GRIPPER_OPEN_M
+    assert plan.grasp_offset_z_m == pytest.approx(0.0)  # 0.10 m tall: the tip closes at its centre
+    assert picks["redRectangle"][2].grasp_offset_z_m == pytest.approx(0.005)  # 0.06 m: 0.035 over its bottom
+
+
+def test_the_base_may_stand_with_its_right_side_to_the_table(house, kin):
+    obj = by_name(house, "blueCylinder")
+    center = perceived(obj)[0]
+    a = g.approach_yaw(center, "cylinder", None, TABLE1)
+    base = g.base_pose_beside(TABLE1, center, a, side="right")
+    plan = g.plan_pick(kin, base, center, a, TABLE_TOP_Z, ym.REST_POSE_RAD)
+    check_motions(plan.motions, ym.REST_POSE_RAD)
+    assert plan.approach.end_q[0] == pytest.approx(-math.pi / 2, abs=0.02)
+    X = world_from_base(base.as_array()) @ kin.tip_in_base(plan.approach.end_q)
+    assert np.linalg.norm(X.translation() - plan.grasp_tip_W) < 1e-3
 
 
 def test_the_carry_pose_holds_the_object_over_the_chassis(kin):
@@ -269,6 +292,7 @@ def test_objects_out_of_reach_raise(house, kin):
     beside_wrong = base.as_array() + [0.15 * math.cos(base.yaw_rad), 0.15 * math.sin(base.yaw_rad), 0.0]
     with pytest.raises(g.PlanFailure, match="stand elsewhere"):
         g.plan_pick(kin, beside_wrong, center, a, TABLE_TOP_Z, ym.REST_POSE_RAD)
+    assert issubclass(g.PlanFailure, IkFailure) and g.IkFailure is IkFailure  # one except catches both
 
 
 # ---------------------------------------------------------------- the place plans and spots
@@ -319,7 +343,10 @@ def test_the_place_plans_lower_the_object_to_5_mm_above_the_top(kin, height_m):
         out = (X_WB @ kin.tip_in_base(plan.retreat.end_q)).translation()
         assert out - tip == pytest.approx(-0.08 * plan.approach_W + [0, 0, 0.05], abs=1.5e-3)
         np.testing.assert_allclose(plan.to_rest.end_q, ym.REST_POSE_RAD, atol=1e-12)
-        held = np.array([m.q_at(t) for m in plan.motions[:2] for t in np.linspace(0, m.duration_s, 50)])
+        # Told how the object is held, the plan puts it down the same.
+        told = g.plan_place(kin, base, center, a, TABLE_TOP_Z, carry, grasp_offset_z_m=hang - height_m / 2)
+        np.testing.assert_allclose(told.lower.end_q, plan.lower.end_q, atol=1e-6)
+        held = np.array([m.arm_at(t) for m in plan.motions[:2] for t in np.linspace(0, m.duration_s, 50)])
         pitch = held[:, 1:4].sum(axis=1)
         assert pitch.max() - pitch.min() < math.radians(0.5)  # upright all the way down
 
@@ -340,6 +367,10 @@ def test_the_place_plans_lower_the_object_to_5_mm_above_the_top(kin, height_m):
 ])
 def test_grasp_check(opening_mm, width_mm, expected):
     assert g.grasp_check(opening_mm / 1e3, width_mm / 1e3) == expected
+
+
+def test_an_empty_closed_gripper_reads_under_the_held_minimum():
+    assert 0.0 < g.HELD_MIN_OPENING_M < 0.03 - 0.005
 
 
 def test_grasp_check_refuses_an_object_wider_than_the_gripper():
@@ -446,7 +477,7 @@ class PickRun:
         self.sim.advance_to(t0 + duration_s, on_step)
 
     def play(self, motion):
-        self._run(motion.q_at, motion.gripper_m, motion.duration_s, (0.0, 0.0, 0.0))
+        self._run(motion.arm_at, motion.gripper_m, motion.duration_s, (0.0, 0.0, 0.0))
 
     def hold(self, q, gripper_m, duration_s, drive=(0.0, 0.0, 0.0)):
         self._run(lambda t: q, gripper_m, duration_s, drive)

@@ -35,7 +35,8 @@ import numpy as np
 from pydrake.trajectories import PiecewisePolynomial
 
 from youbot_drake import youbot_model as ym
-from youbot_drake.manipulation.kinematics import YoubotKinematics, world_from_base
+# IkFailure is raised through plan_pick and plan_place: the mission may take it from here.
+from youbot_drake.manipulation.kinematics import IkFailure, YoubotKinematics, world_from_base
 
 # ---------------------------------------------------------------------------------------
 # Where the base stands
@@ -198,8 +199,10 @@ class MotionTiming:
     sample_s: float = 0.1
 
 
-class PlanFailure(RuntimeError):
-    """A motion was planned but breaks a rule (it would dip towards the table top)."""
+class PlanFailure(IkFailure):
+    """The arm cannot do it from where the base stands, though each pose may solve: the
+    approach is off its bearing, or a move would dip towards the table top. An IkFailure, so
+    catching IkFailure catches every "not from here"."""
 
 
 # ---------------------------------------------------------------------------------------
@@ -209,7 +212,7 @@ class PlanFailure(RuntimeError):
 @dc.dataclass
 class ArmMotion:
     """One stage of a pick or a place: the five arm angles (rad) over [0, duration_s] and the
-    gripper opening command (m) to hold during it. Play it by elapsed time: `q_at(t)`
+    gripper opening command (m) to hold during it. Play it by elapsed time: `arm_at(t)`
     (held at the end once t passes duration_s)."""
 
     name: str
@@ -220,30 +223,35 @@ class ArmMotion:
     def duration_s(self) -> float:
         return self.arm.end_time()
 
-    def q_at(self, t: float) -> np.ndarray:
+    def arm_at(self, t: float) -> np.ndarray:
         return self.arm.value(min(max(t, 0.0), self.arm.end_time())).ravel()
 
     @property
     def start_q(self) -> np.ndarray:
-        return self.q_at(0.0)
+        return self.arm_at(0.0)
 
     @property
     def end_q(self) -> np.ndarray:
-        return self.q_at(self.duration_s)
+        return self.arm_at(self.duration_s)
 
 
 @dc.dataclass
 class PickPlan:
-    """A pick's motions in playing order; the mission closes the gripper (and waits, and
-    checks with `grasp_check`) between `approach` and `lift`. The grasp point and the
-    approach direction are kept for the record (world frame)."""
+    """A pick's motions in playing order (`motions`); the mission closes the gripper (and
+    waits, and checks with `grasp_check`) between `approach` and `lift`. If the check says
+    "missed", open and play `retreat` instead (the approach backwards, open: the arm ends at
+    the pre-grasp pose) and plan again. Kept for the record and for `plan_place`: the grasp
+    point and the approach direction (world frame), and how far the tip closed above the
+    object's centre (`grasp_offset_z_m`, m)."""
 
     to_pre_grasp: ArmMotion
     approach: ArmMotion
     lift: ArmMotion
     to_carry: ArmMotion
+    retreat: ArmMotion
     grasp_tip_W: np.ndarray
     approach_W: np.ndarray
+    grasp_offset_z_m: float
 
     @property
     def motions(self) -> tuple[ArmMotion, ...]:
@@ -345,7 +353,7 @@ def lowest_tip_outside_footprint_m(kin: YoubotKinematics, motion: ArmMotion, ste
     chassis' footprint (+inf if it never leaves it)."""
     lowest = math.inf
     for t in np.arange(0.0, motion.duration_s + step_s / 2, step_s):
-        p = kin.tip_in_base(motion.q_at(t)).translation()
+        p = kin.tip_in_base(motion.arm_at(t)).translation()
         if _outside_footprint(p):
             lowest = min(lowest, float(p[2]))
     return lowest
@@ -432,6 +440,7 @@ def plan_pick(kin: YoubotKinematics, base_pose_xyyaw, object_center_W, approach_
     - approach: the tip in a straight line to the grasp point; open.
     - lift: straight up `lift_m`; closed (the mission closes the gripper before it).
     - to_carry: back in to the tuck at the same J0, then turn to the carry pose; closed.
+    - retreat (after a missed grasp, instead of lift): the approach backwards; open.
     Raises IkFailure if a pose is out of reach (the base stands wrong), PlanFailure if a
     joint-space move would come too low outside the chassis.
     """
@@ -449,6 +458,10 @@ def plan_pick(kin: YoubotKinematics, base_pose_xyyaw, object_center_W, approach_
     to_pre_grasp = _motion("to_pre_grasp", to_pre, start_q, ym.GRIPPER_OPEN_M, timing)
     in_arm, q_grasp = _line(kin, pre_B, grasp_B, f.approach_B, f.fingers_B, q_pre, timing)
     approach = ArmMotion("approach", in_arm, ym.GRIPPER_OPEN_M)
+    out_arm = in_arm.Clone()
+    out_arm.ReverseTime()
+    out_arm.shiftRight(in_arm.end_time())
+    retreat = ArmMotion("retreat", out_arm, ym.GRIPPER_OPEN_M)
     up_arm, q_lifted = _line(kin, grasp_B, lifted_B, f.approach_B, f.fingers_B, q_grasp, timing)
     lift = ArmMotion("lift", up_arm, ym.GRIPPER_CLOSED_M)
     to_carry = _motion("to_carry", _joint_path([q_lifted, tuck_configuration(kin, q_lifted[0], carry, grasp),
@@ -459,16 +472,17 @@ def plan_pick(kin: YoubotKinematics, base_pose_xyyaw, object_center_W, approach_
     _check_clear(kin, to_pre_grasp, top_B + grasp.clearance_m, "the tip")
     hang = grasp_W[2] - table_top_z  # from the tip down to the object's bottom
     _check_clear(kin, to_carry, top_B + hang + grasp.clearance_m, "the object's bottom")
-    return PickPlan(to_pre_grasp, approach, lift, to_carry, grasp_W, f.approach_W)
+    return PickPlan(to_pre_grasp, approach, lift, to_carry, retreat, grasp_W, f.approach_W, float(grasp_W[2] - cz))
 
 
 def plan_place(kin: YoubotKinematics, base_pose_xyyaw, place_center_W, approach_yaw_W: float,
-               table_top_z: float, start_q, grasp: SideGrasp = SideGrasp(),
-               timing: MotionTiming = MotionTiming()) -> PlacePlan:
+               table_top_z: float, start_q, grasp_offset_z_m: float | None = None,
+               grasp: SideGrasp = SideGrasp(), timing: MotionTiming = MotionTiming()) -> PlacePlan:
     """Putting a held object down upright with its centre at `place_center_W` (world, m: the
     spot's x, y and the table top plus half the object's height), from the arm's current
-    angles `start_q` (the carry pose, usually). The object is assumed held as `plan_pick`
-    grasped it: the tip at its centre, raised to `min_height_above_table_m` over the top.
+    angles `start_q` (the carry pose, usually). The object is held `grasp_offset_z_m` below
+    the tip (PickPlan.grasp_offset_z_m; None: as plan_pick grasps, the tip at its centre or
+    raised to `min_height_above_table_m` over its bottom).
     - to_pre_place: joint space through the tuck to `lower_m` above the place pose; closed.
     - lower: straight down until the object's bottom is `place_gap_m` above the top; closed.
     - retreat: back out along the approach `approach_m`, then up `retreat_up_m`; open (the
@@ -478,7 +492,8 @@ def plan_place(kin: YoubotKinematics, base_pose_xyyaw, place_center_W, approach_
     """
     f = _Frames(base_pose_xyyaw, place_center_W, approach_yaw_W, grasp, "place")
     px, py, pz = (float(v) for v in place_center_W)
-    placed_W = np.array([px, py, tip_height_for(pz, table_top_z, grasp) + grasp.place_gap_m])
+    tip_z = tip_height_for(pz, table_top_z, grasp) if grasp_offset_z_m is None else pz + grasp_offset_z_m
+    placed_W = np.array([px, py, tip_z + grasp.place_gap_m])
     above_W = placed_W + [0.0, 0.0, grasp.lower_m]
     back_W = placed_W - grasp.approach_m * f.approach_W
     out_W = back_W + [0.0, 0.0, grasp.retreat_up_m]
@@ -555,6 +570,9 @@ def place_spots(table_xy, count: int, radius_m: float = PLACE_RADIUS_M, first_be
 SQUEEZE_ALLOWANCE_M = 0.010
 # Within this of GRIPPER_OPEN_M the fingers never closed (blocked, or not told to close).
 STILL_OPEN_M = 0.002
+# Whatever the object: a closed gripper reading less than this holds nothing (an object slipped
+# out while lifted or carried). The narrowest object meant for this gripper is 0.03 m wide.
+HELD_MIN_OPENING_M = 0.03 - SQUEEZE_ALLOWANCE_M
 
 
 def grasp_check(opening_measured_m: float, object_width_m: float,

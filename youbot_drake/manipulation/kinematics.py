@@ -80,6 +80,9 @@ class YoubotKinematics:
             context, self.base_frame).translation()
         self.solve_times_s: collections.deque[float] = collections.deque(maxlen=10000)
 
+    # The module's function, at hand wherever a YoubotKinematics is.
+    world_from_base = staticmethod(world_from_base)
+
     # ------------------------------------------------------------------ forward kinematics
 
     def _set_arm(self, q_arm) -> None:
