@@ -22,6 +22,7 @@ LIDAR = ("hokuyo.ranges", "hokuyo.angles", "hokuyo.hit", "hokuyo.points")
 ODOMETRY = ("odometry.pose", "odometry.wheel_angles")
 ENCODERS = ("youbot.arm_position_measured", "youbot.gripper_opening_measured", "youbot.camera_yaw_measured")
 BEACONS = ("beacons.ranges", "beacons.positions")
+CAMERA = ("camera.points", "camera.capture_count", "camera.capture_time", "camera.color_image")
 
 # MILESTONES.md: what the robot's software may read.
 ALLOWED_SENSORS = {
@@ -29,6 +30,8 @@ ALLOWED_SENSORS = {
     "1.ii": {*LIDAR, *BEACONS, "compass.yaw", *ODOMETRY, *ENCODERS},
     "1.iii": {*LIDAR, *BEACONS, "compass.yaw", *ODOMETRY, *ENCODERS},
 }
+# Manipulation (2.i, 2.ii) adds the RGB-D camera to the navigation milestone's sensors.
+MANIPULATION_SENSORS = set(CAMERA)
 LOCALIZATION_MILESTONE = {"gps": "1.i", "beacons": "1.ii", "beacons-5m": "1.iii"}
 # How far a beacon is heard in each mode (m): the milestone's rule, for the world and the robot.
 BEACON_RANGE_M = {"gps": math.inf, "beacons": math.inf, "beacons-5m": 5.0}
@@ -59,8 +62,12 @@ def make_estimator(localization: str, period_s: float, seed: int = 0, num_beacon
 
 def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = MapperSettings(),
                   explore: ExploreSettings = ExploreSettings(), center_xy=(0.0, 0.0), seed: int = 0,
-                  num_beacons: int = 3, scan_matching: bool = False):
-    """The robot's program for a localization mode; see LOCALIZATION_MILESTONE for the modes."""
+                  num_beacons: int = 3, scan_matching: bool = False, manipulation=None,
+                  num_camera_points: int = 32 * 32, initial_grid=None):
+    """The robot's program for a localization mode; see LOCALIZATION_MILESTONE for the modes.
+    With `manipulation` (True, or mission.manipulate.ManipulationSettings) it is the whole
+    mission: after exploring, it finds the tables and moves the objects with the arm.
+    `initial_grid`: a map to start from (the mapper goes on updating it)."""
     if localization not in LOCALIZATION_MILESTONE:
         raise ValueError(f"unknown localization {localization!r} (expected one of: {', '.join(LOCALIZATION_MILESTONE)})")
     builder = DiagramBuilder()
@@ -68,8 +75,17 @@ def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = M
                                                                    scan_matching))
     if scan_matching:  # the estimator reads where in their cells the walls were seen
         mapper = dc.replace(mapper, grid=dc.replace(mapper.grid, track_hits=True))
-    mapping = builder.AddNamedSystem("mapper", Mapper(period_s, center_xy, mapper))
-    mission = builder.AddNamedSystem("mission", MissionStateMachine(period_s, mapper.grid.resolution_m, explore))
+    mapping = builder.AddNamedSystem("mapper", Mapper(period_s, center_xy, mapper, initial_grid=initial_grid))
+    tools = None
+    if manipulation:
+        from youbot_drake.manipulation.kinematics import YoubotKinematics
+        from youbot_drake.mission.manipulate import ManipulationSettings, Tools
+
+        settings = manipulation if isinstance(manipulation, ManipulationSettings) else ManipulationSettings()
+        tools = Tools(YoubotKinematics(), settings)
+    mission = builder.AddNamedSystem("mission", MissionStateMachine(period_s, mapper.grid.resolution_m, explore,
+                                                                    manipulation=tools,
+                                                                    num_camera_points=num_camera_points))
     for port in ("pose", "covariance"):
         builder.Connect(estimator.GetOutputPort(port), mapping.GetInputPort(port))
         builder.Connect(estimator.GetOutputPort(port), mission.GetInputPort(port))
@@ -93,24 +109,27 @@ def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = M
     if estimator.HasOutputPort("trilateration"):
         builder.ExportOutput(estimator.GetOutputPort("trilateration"), "estimate.trilateration")
     builder.ExportOutput(mapping.GetOutputPort("grid"), "map.grid")
-    builder.ExportOutput(mission.GetOutputPort("youbot.drive_command"), "youbot.drive_command")
+    for i in range(mission.num_output_ports()):
+        port = mission.get_output_port(i)
+        builder.ExportOutput(port, port.get_name())
     diagram = builder.Build()
     diagram.set_name("autonomy")
     return diagram
 
 
-def check_wiring(autonomy, milestone: str) -> None:
-    """Raises WiringError if the autonomy reads a port the milestone does not allow."""
-    allowed = ALLOWED_SENSORS[milestone]
+def check_wiring(autonomy, milestone: str, manipulation: bool = False) -> None:
+    """Raises WiringError if the autonomy reads a port the milestone does not allow (with
+    `manipulation`, the navigation milestone's sensors and the camera)."""
+    allowed = ALLOWED_SENSORS[milestone] | (MANIPULATION_SENSORS if manipulation else set())
     for i in range(autonomy.num_input_ports()):
         name = autonomy.get_input_port(i).get_name()
         if name not in allowed:
             raise WiringError(f"milestone {milestone} does not let the robot read {name!r}")
 
 
-def connect_autonomy(builder, station, autonomy, milestone: str) -> None:
+def connect_autonomy(builder, station, autonomy, milestone: str, manipulation: bool = False) -> None:
     """Wires the autonomy's inputs to the station's outputs of the same names, and back."""
-    check_wiring(autonomy, milestone)
+    check_wiring(autonomy, milestone, manipulation)
     for i in range(autonomy.num_input_ports()):
         port = autonomy.get_input_port(i)
         builder.Connect(station.GetOutputPort(port.get_name()), port)

@@ -6,6 +6,9 @@ Commands:
   explore  the robot explores the house on its own and maps it (1.i with GPS, 1.ii/1.iii
            with beacons through a particle filter);
            writes metrics.json, map.png, map.pgm + map.yaml (and, with --record, a replay).
+  run      the whole mission (2.i): explore, find the tables and the target table, move the
+           easy table's objects onto it; writes the same files and tables.png.
+  manipulate  the mission from a map saved by `explore` (--map DIR): tables and objects only.
 
 A user's mistake (bad scenario, unwritable output folder) prints one line and exits 2.
 """
@@ -95,7 +98,7 @@ def run_sim(args) -> dict:
     return metrics
 
 
-def run_explore(args) -> dict:
+def run_explore(args, manipulate: bool = False, initial_grid=None) -> dict:
     from youbot_drake.autonomy import LOCALIZATION_MILESTONE
     from youbot_drake.runs.explore import ExploreOptions, run_exploration
     from youbot_drake.visualization import make_meshcat
@@ -112,10 +115,11 @@ def run_explore(args) -> dict:
     meshcat = make_meshcat() if (args.meshcat or args.record) else None
     if args.meshcat:
         print(f"Meshcat: {meshcat.web_url()}", flush=True)
-    print(f"exploring {scenario.name} with {args.localization} (milestone {LOCALIZATION_MILESTONE[args.localization]}), "
+    what = "the mission in" if manipulate else "exploring"
+    print(f"{what} {scenario.name} with {args.localization} (milestone {LOCALIZATION_MILESTONE[args.localization]}), "
           f"seed {args.seed}", flush=True)
     options = ExploreOptions(localization=args.localization, seed=args.seed, max_sim_time_s=args.max_sim_time,
-                             record=args.record, meshcat=meshcat)
+                             record=args.record, meshcat=meshcat, manipulate=manipulate, initial_grid=initial_grid)
     metrics = run_exploration(scenario, out, options)
     if args.record:
         Path(args.record).parent.mkdir(parents=True, exist_ok=True)
@@ -124,8 +128,32 @@ def run_explore(args) -> dict:
           f"simulated ({metrics['realtime_factor']:.1f}x real time): coverage {metrics['coverage']:.3f}, "
           f"occupied precision {metrics['occupied_precision']:.3f} recall {metrics['occupied_recall']:.3f}, "
           f"{metrics['path_length_m']:.1f} m driven, {metrics['collisions']} collisions")
-    print(f"wrote {out}/metrics.json, map.png, map.pgm, map.yaml")
+    if manipulate:
+        failure = f" ({metrics['failure']})" if metrics["failure"] else ""
+        print(f"objects placed {metrics['objects_placed']} of {metrics['objects_total']}, dropped "
+              f"{metrics['objects_dropped']}, {metrics['grasp_attempts']} grasp attempts; "
+              f"phase {metrics['phases'][-1][1]}{failure}")
+        print(f"wrote {out}/metrics.json, map.png, tables.png, map.pgm, map.yaml")
+    else:
+        print(f"wrote {out}/metrics.json, map.png, map.pgm, map.yaml")
     return metrics
+
+
+def run_mission(args) -> dict:
+    return run_explore(args, manipulate=True)
+
+
+def run_manipulate(args) -> dict:
+    from youbot_drake.mapping.occupancy_grid import OccupancyGrid
+
+    stem = Path(args.map) / "map"
+    if not stem.with_suffix(".yaml").exists():
+        raise UsageError(f"--map {args.map}: no map.yaml there (write one with `youbot-drake explore --out DIR`)")
+    try:
+        grid = OccupancyGrid.from_ros_map(stem)
+    except ValueError as e:
+        raise UsageError(f"--map {args.map}: {e}") from None
+    return run_explore(args, manipulate=True, initial_grid=grid)
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -151,6 +179,25 @@ def make_parser() -> argparse.ArgumentParser:
     explore.add_argument("--record", metavar="FILE.html", help="write a Meshcat replay that opens in a browser")
     explore.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
     explore.set_defaults(run=run_explore)
+
+    for name, run, text, localization, time_limit in (
+            ("run", run_mission, "the whole mission: explore, then move the objects (2.i)", "beacons", 1200.0),
+            ("manipulate", run_manipulate, "the mission from a saved map: tables and objects only", "beacons", 900.0)):
+        command = commands.add_parser(name, help=text)
+        if name == "manipulate":
+            command.add_argument("--map", required=True, metavar="DIR",
+                                 help="a folder with map.yaml + map.pgm written by `youbot-drake explore`")
+        command.add_argument("--localization", default=localization,
+                             help=f"gps (1.i), beacons (1.ii), beacons-5m (1.iii); default {localization}")
+        command.add_argument("--scenario", default="house_2022",
+                             help=f"a scenario name ({', '.join(available_scenarios())}) or a YAML file")
+        command.add_argument("--out", default=f"out/{name}", help=f"output folder (default out/{name})")
+        command.add_argument("--seed", type=int, default=0, help="seeds the sensors' noise (default 0)")
+        command.add_argument("--max-sim-time", type=float, default=time_limit,
+                             help=f"simulated seconds at most (default {time_limit:g})")
+        command.add_argument("--record", metavar="FILE.html", help="write a Meshcat replay that opens in a browser")
+        command.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
+        command.set_defaults(run=run)
     return parser
 
 

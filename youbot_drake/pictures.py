@@ -7,6 +7,7 @@ robot's start) in world metres; maps and paths of later runs are drawn over it.
 import math
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")  # headless: pictures go to files
 import matplotlib.pyplot as plt  # noqa: E402
@@ -67,8 +68,6 @@ def save_house_plan(scenario: Scenario, path) -> None:
 
 def draw_grid(grid, ax) -> None:
     """An occupancy grid as a picture: free white, occupied black, unknown grey."""
-    import numpy as np
-
     image = np.full(grid.shape, 0.75)
     image[grid.free()] = 1.0
     image[grid.occupied()] = 0.0
@@ -97,6 +96,50 @@ def save_map_picture(grid, scenario: Scenario, true_path, estimated_path, path, 
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(title or scenario.name, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+ROLE_OF_SEEN = {"empty": ("target (empty)", "#1864ab"), "spread": ("objects spread", "#2b8a3e"),
+                "packed": ("objects packed", "#c92a2a")}
+
+
+def save_tables_picture(grid, manipulation, path, title: str = "") -> None:
+    """What the robot found: the map with the tables it detected (and what the camera made of
+    each), and a close-up of each table with the points seen above its top, coloured by the
+    object they were clustered into (the course's figures)."""
+    tables = manipulation.tables
+    fig, axes = plt.subplots(1, 1 + max(len(tables), 1), figsize=(4 + 3 * max(len(tables), 1), 4), dpi=120,
+                             gridspec_kw={"width_ratios": [4 / 3] + [1] * max(len(tables), 1)})
+    ax = axes[0]
+    draw_grid(grid, ax)
+    for i, t in enumerate(tables):
+        label, colour = ROLE_OF_SEEN.get(manipulation.roles.get(i), ("not looked at", "#868e96"))
+        ax.add_patch(patches.Circle(t.center_xy, t.radius_m, fill=False, edgecolor=colour, linewidth=1.5))
+        ax.annotate(f"{i}: {label}", t.center_xy, xytext=(0, 12), textcoords="offset points", ha="center",
+                    fontsize=7, color=colour)
+    ax.set_aspect("equal")
+    ax.set_title(title or "tables found", fontsize=9)
+    for i, t in enumerate(tables):
+        ax = axes[1 + i]
+        cx, cy = t.center_xy
+        ax.add_patch(patches.Circle((cx, cy), t.radius_m, facecolor="#f1ede4", edgecolor="#495057"))
+        points = manipulation.table_points.get(i)
+        if points is not None and len(points):
+            ax.scatter(points[:, 0], points[:, 1], s=1, c=points[:, 2], cmap="viridis")
+        if i == manipulation.source:
+            for k, o in enumerate(manipulation.objects_seen):
+                marker = "s" if o.shape == "box" else "o"
+                ax.plot(o.center_xyz[0], o.center_xyz[1], marker, markersize=9, fillstyle="none", color="#e8590c")
+                ax.annotate(f"{k} {o.shape}\nh {o.height_m * 100:.0f} cm", o.center_xyz[:2], xytext=(6, 4),
+                            textcoords="offset points", fontsize=5)
+        label, colour = ROLE_OF_SEEN.get(manipulation.roles.get(i), ("not looked at", "#868e96"))
+        ax.set_title(f"table {i}: {label}", fontsize=8, color=colour)
+        ax.set_xlim(cx - 0.5, cx + 0.5)
+        ax.set_ylim(cy - 0.5, cy + 0.5)
+        ax.set_aspect("equal")
+        ax.tick_params(labelsize=6)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

@@ -35,10 +35,11 @@ def sensor_pose(base_pose) -> np.ndarray:
 class Mapper(LeafSystem):
     """Inputs `pose` [x, y, yaw], `covariance` [9] and the lidar's `hokuyo.ranges`,
     `hokuyo.angles`, `hokuyo.hit`. Output `grid` (an OccupancyGrid, centred at `center_xy`),
-    updated every control period while the estimate is sharp enough."""
+    updated every control period while the estimate is sharp enough. `initial_grid` (say, a
+    map saved by an earlier run) is the map it starts from, instead of an unknown one."""
 
     def __init__(self, period_s: float, center_xy=(0.0, 0.0), settings: MapperSettings = MapperSettings(),
-                 num_rays: int = 512):
+                 num_rays: int = 512, initial_grid: OccupancyGrid | None = None):
         super().__init__()
         self._settings = settings
         self._pose = self.DeclareVectorInputPort("pose", 3)
@@ -46,11 +47,12 @@ class Mapper(LeafSystem):
         self._ranges = self.DeclareVectorInputPort("hokuyo.ranges", num_rays)
         self._angles = self.DeclareVectorInputPort("hokuyo.angles", num_rays)
         self._hit = self.DeclareVectorInputPort("hokuyo.hit", num_rays)
-        self._grid = self.DeclareAbstractState(AbstractValue.Make(OccupancyGrid(settings.grid, center_xy)))
+        start = initial_grid if initial_grid is not None else OccupancyGrid(settings.grid, center_xy)
+        self._grid = self.DeclareAbstractState(AbstractValue.Make(start))
         self.update_seconds: list[float] = []  # wall time of each update, for the tick metrics
         self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, ticks.MAPPER_S, self._update)
         self.DeclareAbstractOutputPort(
-            "grid", lambda: AbstractValue.Make(OccupancyGrid(settings.grid, center_xy)), self._calc_grid,
+            "grid", lambda: AbstractValue.Make(OccupancyGrid(start.settings, center_xy)), self._calc_grid,
             prerequisites_of_calc={self.abstract_state_ticket(self._grid)},
         )
 

@@ -15,7 +15,7 @@ import numpy as np
 from youbot_drake.mission.localize import LocalizeSettings
 from youbot_drake.planning.follower import FollowerSettings, follow
 from youbot_drake.planning.grid_planner import Blacklist, ExplorationSettings, next_goal
-from youbot_drake.planning.smoothing import smooth_path, waypoints_to_world
+from youbot_drake.planning.smoothing import roomy_cells, smooth_path, waypoints_to_world
 
 
 def _planner_settings() -> ExplorationSettings:
@@ -78,9 +78,8 @@ class Explorer:
             self.goal_cell = None
             return False
         p = s.planner
-        # The costmap's soft cost falls with clearance: below this cost, clearance > the margin.
-        roomy = 1.0 + p.soft_cost_weight * np.exp(-s.smoothing_margin_m / p.soft_cost_decay_m)
-        cells = smooth_path(goal.path, goal.costmap <= roomy)
+        cells = smooth_path(goal.path, roomy_cells(goal.costmap, s.smoothing_margin_m, p.soft_cost_weight,
+                                                   p.soft_cost_decay_m))
         waypoints = waypoints_to_world(cells, grid)
         waypoints[0] = pose[:2]  # start from where the robot is, not its cell's centre
         if self.goal_xy is None or np.linalg.norm(goal.xy - self.goal_xy) > 0.5:

@@ -15,13 +15,29 @@ class Transition:
 
 
 # The course's seed mission: explore -> navigation finished -> find tables -> find target ->
-# model tables -> grasp/place loop -> done. Phases join the table as they are built.
+# model tables -> grasp/place loop -> done. An exploration run ends at navigation_finished;
+# the whole mission goes on from there (mission/manipulate.py has the later phases).
 TRANSITIONS = (
     Transition("localize", "localized", "explore"),
     Transition("explore", "no_reachable_frontier", "navigation_finished"),
+    Transition("navigation_finished", "manipulate", "find_tables"),
+    Transition("find_tables", "tables_found", "inspect_tables"),
+    Transition("find_tables", "no_tables", "failed"),
+    Transition("inspect_tables", "target_found", "model_table"),
+    Transition("inspect_tables", "no_target", "failed"),
+    Transition("model_table", "objects_found", "fetch"),
+    Transition("model_table", "no_objects", "done"),
+    Transition("fetch", "at_object", "pick"),
+    Transition("fetch", "nothing_left", "done"),
+    Transition("pick", "grasped", "carry"),
+    Transition("pick", "missed", "fetch"),
+    Transition("carry", "at_place", "place"),
+    Transition("carry", "unreachable", "failed"),
+    Transition("place", "placed", "fetch"),
+    Transition("place", "unreachable", "failed"),
 )
 INITIAL_PHASE = "localize"
-FINAL_PHASES = ("navigation_finished",)
+FINAL_PHASES = ("navigation_finished", "done", "failed")
 
 
 class UnknownTransition(RuntimeError):

@@ -10,7 +10,11 @@ it passes through, so no segment clips an impassable cell, not even at a corner.
 path cells are always kept when nothing better is visible (the planner's own step).
 """
 
+import math
+
 import numpy as np
+
+from youbot_drake.mapping.occupancy_grid import SOFT_COST_DECAY_M, SOFT_COST_WEIGHT
 
 # Candidate points checked per batch from one waypoint.
 _BATCH = 32
@@ -71,3 +75,12 @@ def smooth_path(cells, passable_mask: np.ndarray) -> np.ndarray:
 def waypoints_to_world(cells, grid) -> np.ndarray:
     """float (m, 2) (x, y) of the waypoints' cell centres on grid (an OccupancyGrid)."""
     return grid.cell_to_world(np.asarray(cells))
+
+
+def roomy_cells(costmap: np.ndarray, margin_m: float, soft_cost_weight: float = SOFT_COST_WEIGHT,
+                soft_cost_decay_m: float = SOFT_COST_DECAY_M) -> np.ndarray:
+    """The cells of an OccupancyGrid.costmap (same weight and decay) whose clearance exceeds the
+    impassable band by more than margin_m: the costmap's soft cost falls with clearance, so
+    they are the cells cheaper than its value at that clearance. Smooth over these, and the
+    shortcuts keep the margin where they can (the follower cuts corners a little)."""
+    return costmap <= 1.0 + soft_cost_weight * math.exp(-margin_m / soft_cost_decay_m)

@@ -1,11 +1,17 @@
-"""An exploration run: the station, the robot's program and the evaluator in one diagram.
+"""A run: the station, the robot's program and the evaluator in one diagram.
 
 `run_exploration(...)` builds them, steps the simulation with progress reports until the
-mission says exploration is over (or the time limit), scores the map against the scenario's
-true map and writes the run's outputs: metrics.json, map.png (the map with the driven path),
+mission says it is over (or the time limit), scores the map against the scenario's true map
+and writes the run's outputs: metrics.json, map.png (the map with the driven path),
 map.pgm + map.yaml (ROS map_server format) and, if asked, a Meshcat replay. Files are
 written into a scratch folder first and moved into place at the end, so a failed run leaves
 nothing half-written.
+
+With `manipulate` it is the whole mission (exploration, then the tables and the objects):
+the metrics then also score where the objects ended (evaluation/objects.py), and
+tables.png shows the tables found on the map and the objects the camera saw. With
+`initial_grid` (a saved map) the robot starts from that map: exploring it finds nothing
+left to explore, and the mission goes straight on to the tables.
 """
 
 import dataclasses as dc
@@ -22,6 +28,7 @@ from pydrake.systems.primitives import VectorLogSink
 
 from youbot_drake import youbot_model as ym
 from youbot_drake.autonomy import BEACON_RANGE_M, LOCALIZATION_MILESTONE, connect_autonomy, make_autonomy
+from youbot_drake.evaluation.objects import manipulation_score, object_outcomes
 from youbot_drake.evaluation.true_map import map_quality, true_map
 from youbot_drake.planar import wrap_angle
 from youbot_drake.scenario import Scenario
@@ -38,6 +45,10 @@ class ExploreOptions:
     record: str | None = None
     meshcat: object = None  # a Meshcat to show the run live (or to record)
     quiet: bool = False
+    # The whole mission: after exploring, move the source table's objects to the target table.
+    manipulate: bool = False
+    # A map to start from (an OccupancyGrid, e.g. OccupancyGrid.from_ros_map of a saved map).
+    initial_grid: object = None
 
 
 class RobotWallContacts:
@@ -75,9 +86,13 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
     truth = true_map(scenario)
     builder = DiagramBuilder()
     station = builder.AddSystem(make_station(scenario, options.meshcat))
+    camera = scenario.sensors.camera
     autonomy = builder.AddSystem(make_autonomy(options.localization, scenario.control_period_s, seed=options.seed,
-                                                num_beacons=len(scenario.house.beacons)))
-    connect_autonomy(builder, station, autonomy, milestone)
+                                                num_beacons=len(scenario.house.beacons),
+                                                manipulation=options.manipulate,
+                                                num_camera_points=camera.depth_width_px * camera.depth_height_px,
+                                                initial_grid=options.initial_grid))
+    connect_autonomy(builder, station, autonomy, milestone, manipulation=options.manipulate)
     period = scenario.control_period_s
     true_log = builder.AddSystem(VectorLogSink(3, publish_period=period))
     estimate_log = builder.AddSystem(VectorLogSink(3, publish_period=period))
@@ -97,6 +112,8 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
     mission_context = mission_system.GetMyContextFromRoot(sim.context)
     autonomy_context = autonomy.GetMyContextFromRoot(sim.context)
     contacts = RobotWallContacts(sim.plant, station.GetSubsystemByName("scene_graph").model_inspector())
+    objects_start = {o.name: sim.plant.GetBodyByName(o.name).EvalPoseInWorld(sim.plant_context)
+                     for o in scenario.house.objects}
     contact_port = station.GetOutputPort("ground_truth.contact_results")
 
     def grid():
@@ -114,7 +131,8 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
             next_report += options.progress_every_s
             g = grid()
             quality = map_quality(truth, g.free(), g.occupied())
-            print(f"  t {sim.time:6.1f} s  {mission.phase:20s} coverage {quality['coverage']:.3f}  "
+            placed = f"  placed {mission.manipulation.placed}" if options.manipulate else ""
+            print(f"  t {sim.time:6.1f} s  {mission.phase:20s} coverage {quality['coverage']:.3f}{placed}  "
                   f"{sim.time / (time.perf_counter() - wall_start):5.1f}x real time", flush=True)
         if mission.finished:
             break
@@ -142,7 +160,8 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
         localization["trilateration_steps"] = int(heard.sum())
     ticks = _tick_seconds(autonomy, period)
     metrics = {
-        "milestone": milestone,
+        "milestone": "2.i" if options.manipulate else milestone,
+        "navigation_milestone": milestone,
         "localization": options.localization,
         "scenario": scenario.name,
         "seed": options.seed,
@@ -161,8 +180,27 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
         "blacklisted_goals": len(mission.explorer.blacklist),
         "phases": [[float(t), p] for t, p in mission.history],
     }
-    _write_outputs(out, metrics, g, truth, scenario, true_path, estimated, replay)
+    if options.manipulate:
+        metrics |= _manipulation_metrics(mission, sim, scenario, objects_start)
+    _write_outputs(out, metrics, g, truth, scenario, true_path, estimated, replay,
+                   mission.manipulation if options.manipulate else None)
     return metrics
+
+
+def _manipulation_metrics(mission, sim, scenario, objects_start) -> dict:
+    m = mission.manipulation
+    outcomes = object_outcomes(sim.plant, sim.plant_context, scenario, objects_start)
+    return {
+        **manipulation_score(outcomes, scenario),
+        "grasp_attempts": m.grasp_attempts,
+        "objects_placed_believed": m.placed,
+        "failure": m.failure,
+        "tables_found": [[float(v) for v in t.center_xy] for t in m.tables],
+        "table_roles": {str(i): role for i, role in m.roles.items()},
+        "objects_seen": len(m.objects),
+        "object_outcomes": outcomes,
+        "mission_log": [[t, text] for t, text in m.log],
+    }
 
 
 def _rms(values) -> float:
@@ -188,8 +226,8 @@ def _tick_seconds(autonomy, period: float) -> np.ndarray:
     return total if n else np.zeros(1)
 
 
-def _write_outputs(out: Path, metrics, grid, truth, scenario, true_path, estimated, replay) -> None:
-    from youbot_drake.pictures import save_map_picture
+def _write_outputs(out: Path, metrics, grid, truth, scenario, true_path, estimated, replay, manipulation=None) -> None:
+    from youbot_drake.pictures import save_map_picture, save_tables_picture
 
     out.mkdir(parents=True, exist_ok=True)
     scratch = Path(tempfile.mkdtemp(prefix=".partial-", dir=out))
@@ -198,6 +236,9 @@ def _write_outputs(out: Path, metrics, grid, truth, scenario, true_path, estimat
         grid.to_ros_map(scratch / "map")
         save_map_picture(grid, scenario, true_path, estimated, scratch / "map.png",
                          title=f"{scenario.name}, {metrics['localization']}: coverage {metrics['coverage']:.3f}")
+        if manipulation is not None:
+            save_tables_picture(grid, manipulation, scratch / "tables.png",
+                                title=f"{scenario.name}: tables found and objects seen")
         if replay is not None:
             replay.write(scratch / "replay.html")
         for item in scratch.iterdir():

@@ -1,0 +1,74 @@
+"""Driving to a pose beside a table: route, turn, dock (mission/goto.py), kinematically."""
+
+import math
+
+import numpy as np
+import pytest
+
+from youbot_drake.mapping.occupancy_grid import GridSettings, OccupancyGrid
+from youbot_drake.mission.goto import GoTo, GoToSettings, footprint_clearance_m
+from youbot_drake.mission.look import sweep
+from youbot_drake.planar import wrap_angle
+
+TABLE_XY = np.array([1.0, 0.0])
+
+
+def room_with_table() -> OccupancyGrid:
+    """A 6 x 6 m room (walls mapped) with a 0.8 m table ring at TABLE_XY; the rest free."""
+    grid = OccupancyGrid(GridSettings(size_m=8.0))
+    s = grid.settings
+    rows, cols = np.indices(grid.shape)
+    xy = grid.cell_to_world(np.stack([rows, cols], axis=-1))
+    inside = (np.abs(xy[..., 0]) < 3.0) & (np.abs(xy[..., 1]) < 3.0)
+    wall = inside & ((np.abs(xy[..., 0]) > 2.9) | (np.abs(xy[..., 1]) > 2.9))
+    ring = np.abs(np.linalg.norm(xy - TABLE_XY, axis=-1) - 0.4) < 0.03
+    grid.logodds[inside] = s.min_logodds
+    grid.logodds[wall | ring] = s.max_logodds
+    return grid
+
+
+def drive(goto: GoTo, grid, pose, dt=0.05, max_s=120.0):
+    """Integrates the commanded body twist exactly (an ideal base); returns poses, status."""
+    pose = np.asarray(pose, dtype=float)
+    poses = [pose.copy()]
+    for k in range(int(max_s / dt)):
+        twist, status = goto.step(grid, pose, k * dt, GoToSettings())
+        if status is not None:
+            return np.array(poses), status
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        pose = pose + dt * np.array([c * twist[0] - s * twist[1], s * twist[0] + c * twist[1], twist[2]])
+        poses.append(pose.copy())
+    return np.array(poses), None
+
+
+def test_it_docks_beside_the_table_within_a_centimetre_and_a_degree_without_touching_it():
+    grid = room_with_table()
+    goal = np.array([1.0, -0.78, 0.0])  # side-on, the chassis 0.19 m from the table's edge
+    # The ring of cells reaches 0.43 m out, and a cell counts from its near edge.
+    assert footprint_clearance_m(grid, goal) == pytest.approx(0.59 - 0.43 - 0.025, abs=0.01)
+    poses, status = drive(GoTo(goal, staging_xy=[1.0, -1.1]), grid, [-2.0, 1.5, 2.0])
+    assert status == "arrived"
+    assert np.linalg.norm(poses[-1, :2] - goal[:2]) < 0.01
+    assert abs(wrap_angle(poses[-1, 2] - goal[2])) < math.radians(1.0)
+    assert min(footprint_clearance_m(grid, p) for p in poses) > 0.1
+
+
+def test_the_chassis_clearance_is_negative_when_it_overlaps_the_table():
+    grid = room_with_table()
+    assert footprint_clearance_m(grid, [1.0, -0.5, 0.0]) < 0
+    assert footprint_clearance_m(grid, [1.0, -0.5, math.pi / 2]) < 0
+
+
+def test_an_unreachable_goal_is_reported():
+    grid = room_with_table()
+    poses, status = drive(GoTo([3.5, 3.5, 0.0]), grid, [-2.0, 1.5, 0.0])  # outside the room
+    assert status == "unreachable"
+
+
+def test_a_sweep_covers_the_width_asked_for_with_overlapping_shots():
+    shots = sweep(0.2, math.radians(24), math.pi / 12)
+    yaws = [s.camera_yaw_rad for s in shots]
+    assert np.mean(yaws) == pytest.approx(0.2)
+    assert yaws[0] - math.pi / 24 <= 0.2 - math.radians(24) + 1e-9
+    assert yaws[-1] + math.pi / 24 >= 0.2 + math.radians(24) - 1e-9
+    assert np.all(np.diff(yaws) < math.pi / 12)

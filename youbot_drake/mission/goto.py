@@ -1,0 +1,154 @@
+"""Driving to a pose: a route on the costmap to a staging point, a turn, a straight docking move.
+
+The poses manipulation needs (the base beside a table, within the arm's reach of an object)
+lie closer to the table than the planner's clearance (the costmap keeps the base centre
+0.40 m from anything seen). So the route ends at a staging point further out, where the base
+has room to turn; it turns to the goal's yaw there, then docks: a slow straight move (the base
+is holonomic) that the caller has checked beforehand with `footprint_clearance_m`.
+"""
+
+import dataclasses as dc
+import math
+
+import numpy as np
+
+from youbot_drake.planar import wrap_angle
+from youbot_drake.planning.follower import FollowerSettings, follow
+from youbot_drake.planning.grid_planner import cost_to_go
+from youbot_drake.planning.smoothing import roomy_cells, smooth_path, waypoints_to_world
+
+# The chassis (YOUBOT.md): 0.58 x 0.38 m.
+CHASSIS_HALF_LENGTH_M = 0.29
+CHASSIS_HALF_WIDTH_M = 0.19
+
+
+@dc.dataclass(frozen=True)
+class GoToSettings:
+    follower: FollowerSettings = dc.field(default_factory=FollowerSettings)
+    # The route's clearance (m), as exploration's, and the smoothed route's extra margin.
+    robot_radius_m: float = 0.40
+    smoothing_margin_m: float = 0.1
+    # A staging point off the passable floor is replaced by the nearest passable cell this near.
+    staging_search_m: float = 0.4
+    replan_period_s: float = 2.0
+    # Turning on the spot and docking: proportional gains (1/s), speed caps, tolerances.
+    gain_per_s: float = 1.5
+    dock_speed_m_s: float = 0.12
+    max_yaw_rate_rad_s: float = 0.5
+    turn_tolerance_rad: float = math.radians(3.0)
+    position_tolerance_m: float = 0.008
+    yaw_tolerance_rad: float = math.radians(1.0)
+    # Give up a goal that is not reached in this long (s).
+    timeout_s: float = 120.0
+
+
+class GoTo:
+    """Drives to `goal` (x, y, yaw) through `staging_xy` (default: the goal itself). `step` gives
+    the body twist and a status: None while driving, "arrived" or "unreachable".
+
+    From a docked pose (beside a table, too near it to turn) it first backs straight out to
+    `undock_xy` without turning: the docking move in reverse."""
+
+    def __init__(self, goal, staging_xy=None, undock_xy=None):
+        self.goal = np.asarray(goal, dtype=float)
+        self.staging_xy = self.goal[:2].copy() if staging_xy is None else np.asarray(staging_xy, dtype=float)
+        self.undock_xy = None if undock_xy is None else np.asarray(undock_xy, dtype=float)
+        self.undock_yaw = None
+        self.stage = "route" if undock_xy is None else "undock"
+        self.waypoints = None
+        self.planned_at = -math.inf
+        self.started_at = None
+
+    def step(self, grid, pose, t: float, s: GoToSettings = GoToSettings()):
+        pose = np.asarray(pose, dtype=float)
+        if self.started_at is None:
+            self.started_at = t
+        if t - self.started_at > s.timeout_s:
+            return np.zeros(3), "unreachable"
+        if self.stage == "undock":
+            if self.undock_yaw is None:
+                self.undock_yaw = float(pose[2])
+            if np.linalg.norm(self.undock_xy - pose[:2]) > s.follower.goal_tolerance_m / 2:
+                return hold(pose, self.undock_xy, self.undock_yaw, s), None
+            self.stage = "route"
+        if self.stage == "route":
+            if np.linalg.norm(self.staging_xy - pose[:2]) < s.follower.goal_tolerance_m:
+                self.stage = "turn"
+            else:
+                if self.waypoints is None or t - self.planned_at >= s.replan_period_s:
+                    self.planned_at = t
+                    self.waypoints = route(grid, pose[:2], self.staging_xy, s)
+                    if self.waypoints is None:
+                        return np.zeros(3), "unreachable"
+                twist, arrived = follow(self.waypoints, pose, s.follower)
+                if not arrived:
+                    return twist, None
+                self.stage = "turn"
+        if self.stage == "turn":
+            twist = hold(pose, self.staging_xy, self.goal[2], s)
+            if abs(wrap_angle(self.goal[2] - pose[2])) > s.turn_tolerance_rad:
+                return twist, None
+            self.stage = "dock"
+        twist = hold(pose, self.goal[:2], self.goal[2], s)
+        close = np.linalg.norm(self.goal[:2] - pose[:2]) < s.position_tolerance_m
+        if close and abs(wrap_angle(self.goal[2] - pose[2])) < s.yaw_tolerance_rad:
+            return np.zeros(3), "arrived"
+        return twist, None
+
+
+def hold(pose, xy, yaw: float, s: GoToSettings) -> np.ndarray:
+    """The body twist that moves the base straight towards (xy, yaw), capped."""
+    error = np.asarray(xy, dtype=float) - pose[:2]
+    velocity = s.gain_per_s * error
+    speed = np.linalg.norm(velocity)
+    if speed > s.dock_speed_m_s:
+        velocity *= s.dock_speed_m_s / speed
+    c, sn = math.cos(pose[2]), math.sin(pose[2])
+    yaw_rate = float(np.clip(s.gain_per_s * 2.0 * wrap_angle(yaw - pose[2]), -s.max_yaw_rate_rad_s, s.max_yaw_rate_rad_s))
+    return np.array([c * velocity[0] + sn * velocity[1], -sn * velocity[0] + c * velocity[1], yaw_rate])
+
+
+def route(grid, start_xy, goal_xy, s: GoToSettings):
+    """Smoothed waypoints (world, m) from start to goal over the passable floor, or None."""
+    costmap = grid.costmap(s.robot_radius_m)
+    plan = cost_to_go(costmap, grid.world_to_cell(start_xy), grid.resolution_m)
+    goal = grid.world_to_cell(goal_xy)
+    if not plan.reachable(goal):
+        goal = _nearest_reachable(plan.costs, goal, s.staging_search_m / grid.resolution_m)
+        if goal is None:
+            return None
+    cells = smooth_path(plan.path_to(goal), roomy_cells(costmap, s.smoothing_margin_m))
+    waypoints = waypoints_to_world(cells, grid)
+    waypoints[0] = start_xy
+    waypoints[-1] = goal_xy if plan.reachable(grid.world_to_cell(goal_xy)) else waypoints[-1]
+    return waypoints
+
+
+def _nearest_reachable(costs, cell, radius_cells: float):
+    r, c = (int(v) for v in cell)
+    k = int(math.ceil(radius_cells))
+    r0, c0 = max(r - k, 0), max(c - k, 0)
+    window = np.isfinite(costs[r0:r + k + 1, c0:c + k + 1])
+    candidates = np.argwhere(window) + (r0, c0)
+    if len(candidates) == 0:
+        return None
+    d2 = np.sum((candidates - (r, c)) ** 2, axis=1)
+    best = int(np.argmin(d2))
+    return tuple(candidates[best]) if d2[best] <= radius_cells**2 else None
+
+
+def footprint_clearance_m(grid, pose, max_m: float = 0.5) -> float:
+    """The smallest distance (m) from the chassis rectangle at pose to an occupied cell of the
+    map (up to max_m; negative inside)."""
+    occupied = grid.cell_to_world(np.argwhere(grid.occupied()))
+    if len(occupied) == 0:
+        return max_m
+    c, sn = math.cos(pose[2]), math.sin(pose[2])
+    d = occupied - np.asarray(pose[:2], dtype=float)
+    near = np.abs(d).max(axis=1) < max_m + CHASSIS_HALF_LENGTH_M
+    local = np.stack([c * d[near, 0] + sn * d[near, 1], -sn * d[near, 0] + c * d[near, 1]], axis=1)
+    if len(local) == 0:
+        return max_m
+    outside = np.abs(local) - (CHASSIS_HALF_LENGTH_M, CHASSIS_HALF_WIDTH_M)
+    distance = np.linalg.norm(np.maximum(outside, 0.0), axis=1) + np.minimum(outside.max(axis=1), 0.0)
+    return float(min(distance.min() - grid.resolution_m / 2, max_m))

@@ -1,0 +1,93 @@
+"""Looking with the depth camera: a series of shots, each a camera yaw and a view angle.
+
+The camera turns on its own yaw joint and its view angle can narrow (the course's
+`rgbdSensor`: pi/4 wide, down to pi/64 for precise looks). A shot waits for the joint to
+settle on its yaw, asks for a capture (the camera's `capture` counter), waits for the frame
+and turns its points into the world frame with the robot's estimated pose, which is held
+still meanwhile. The 32 x 32 depth image of a narrow shot is dense: at pi/12 and 1 m a pixel
+spans about 8 mm.
+"""
+
+import dataclasses as dc
+import math
+
+import numpy as np
+
+
+@dc.dataclass(frozen=True)
+class Shot:
+    camera_yaw_rad: float
+    view_angle_rad: float
+
+
+@dc.dataclass(frozen=True)
+class LookSettings:
+    settle_rad: float = math.radians(0.5)
+    # The joint and the base come to rest for at least this long before a capture (s).
+    settle_s: float = 0.3
+    # A shot that gets no frame in this long is given up (s).
+    timeout_s: float = 3.0
+
+
+@dc.dataclass
+class CameraCommand:
+    yaw_rad: float = 0.0
+    view_angle_rad: float = math.pi / 4
+    capture: int = 0
+
+
+class Look:
+    """Takes `shots` in turn; `step` returns True when all are taken; `points_W` (k, 3) holds
+    what they saw (NaN-free)."""
+
+    def __init__(self, shots, started_at: float):
+        self.shots = list(shots)
+        self.index = 0
+        self.shot_started = started_at
+        self.requested_count = None
+        self.points_W = np.zeros((0, 3))
+        self.camera_xy = None  # where the camera stood at the last shot (world)
+
+    @property
+    def done(self) -> bool:
+        return self.index >= len(self.shots)
+
+    def step(self, t: float, camera: CameraCommand, camera_yaw_measured: float, capture_count: float, points_S,
+             base_to_world, kinematics, s: LookSettings = LookSettings()) -> bool:
+        """One tick: steer the camera (mutates `camera`), capture, collect. `base_to_world` is the
+        estimated base pose (RigidTransform); `kinematics.camera_in_base(yaw)` the camera's."""
+        if self.done:
+            return True
+        shot = self.shots[self.index]
+        camera.yaw_rad, camera.view_angle_rad = shot.camera_yaw_rad, shot.view_angle_rad
+        if self.requested_count is None:
+            still = abs(camera_yaw_measured - shot.camera_yaw_rad) < s.settle_rad
+            if still and t - self.shot_started >= s.settle_s:
+                camera.capture += 1
+                self.requested_count = capture_count
+            elif t - self.shot_started > s.timeout_s + s.settle_s:
+                self._next(t)
+            return self.done
+        if capture_count != self.requested_count:
+            points = np.asarray(points_S, dtype=float).reshape(3, -1).T
+            points = points[np.all(np.isfinite(points), axis=1)]
+            X_WS = base_to_world @ kinematics.camera_in_base(camera_yaw_measured)
+            self.points_W = np.vstack([self.points_W, X_WS.multiply(points.T).T])
+            self.camera_xy = X_WS.translation()[:2].copy()
+            self._next(t)
+        elif t - self.shot_started > s.timeout_s + s.settle_s:
+            self._next(t)
+        return self.done
+
+    def _next(self, t: float) -> None:
+        self.index += 1
+        self.shot_started = t
+        self.requested_count = None
+
+
+def sweep(center_yaw_rad: float, half_width_rad: float, view_angle_rad: float) -> list[Shot]:
+    """Shots side by side (a tenth overlapping) that cover center +/- half_width."""
+    step = 0.9 * view_angle_rad
+    n = max(1, int(math.ceil((2 * half_width_rad - view_angle_rad) / step)) + 1)
+    first = center_yaw_rad - (n - 1) * step / 2
+    return [Shot(float(first + k * step), view_angle_rad) for k in range(n)]
