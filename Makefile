@@ -14,9 +14,9 @@ $(VENV)/.installed: pyproject.toml
 
 venv: $(VENV)/.installed
 
-## run: the default mission, headless; outputs (metrics, map, replay) in $(OUT)/explore/
+## run: the default mission (2.i, beacons, house_2022), headless; outputs in $(OUT)/run/
 run: $(VENV)/.installed
-	$(VENV)/bin/youbot-drake explore --scenario house_2022 --out $(OUT)/explore --record $(OUT)/explore/replay.html
+	$(VENV)/bin/youbot-drake run --scenario house_2022 --out $(OUT)/run --record $(OUT)/run/replay.html
 
 ## test: every unit and integration test (CI runs this)
 test: $(VENV)/.installed
@@ -33,6 +33,7 @@ bench: $(VENV)/.installed
 	$(PY) -m benchmarks.exploration --localization gps --out $(OUT)/bench
 	$(PY) -m benchmarks.exploration --localization beacons --out $(OUT)/bench
 	$(PY) -m benchmarks.exploration --localization beacons-5m --out $(OUT)/bench
+	$(PY) -m benchmarks.mission --out $(OUT)/bench
 
 ## diagrams: redraw diagrams/ from the built systems
 diagrams: $(VENV)/.installed

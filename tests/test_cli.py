@@ -71,3 +71,16 @@ def test_output_path_that_is_a_file_exits_2(tmp_path):
     result = youbot_drake("sim", "--duration", "0.1", "--out", str(blocker / "run"))
     assert result.returncode == 2
     assert "Traceback" not in result.stderr and "--out" in result.stderr
+
+
+@pytest.mark.parametrize("make_map, expected", [
+    (None, r"--map .*: no map\.yaml there"),
+    ("image: map.pgm\nresolution: fast\norigin: [0, 0, 0]\n", r"--map .*map\.yaml.*resolution"),
+])
+def test_manipulate_with_a_missing_or_corrupt_map_exits_2_with_one_clear_line(tmp_path, make_map, expected):
+    if make_map is not None:
+        (tmp_path / "map.yaml").write_text(make_map)
+    result = youbot_drake("manipulate", "--map", str(tmp_path), "--out", str(tmp_path / "out"))
+    assert result.returncode == 2
+    assert re.search(expected, result.stderr), result.stderr
+    assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1

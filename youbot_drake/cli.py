@@ -10,7 +10,9 @@ Commands:
            easy table's objects onto it; writes the same files and tables.png.
   manipulate  the mission from a map saved by `explore` (--map DIR): tables and objects only.
 
-A user's mistake (bad scenario, unwritable output folder) prints one line and exits 2.
+A user's mistake (bad scenario, unwritable output folder, missing map) prints one line and
+exits 2; a mission the robot gives up on (no three tables on its map, say) writes its outputs,
+says why on stderr and exits 1.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import numpy as np
 from youbot_drake.scenario import ScenarioError, available_scenarios, load_scenario
 
 EXIT_USAGE = 2
+EXIT_MISSION_FAILED = 1  # the robot gave up (no three tables on its map, say); metrics say why
 
 
 class UsageError(Exception):
@@ -129,11 +132,12 @@ def run_explore(args, manipulate: bool = False, initial_grid=None) -> dict:
           f"occupied precision {metrics['occupied_precision']:.3f} recall {metrics['occupied_recall']:.3f}, "
           f"{metrics['path_length_m']:.1f} m driven, {metrics['collisions']} collisions")
     if manipulate:
-        failure = f" ({metrics['failure']})" if metrics["failure"] else ""
         print(f"objects placed {metrics['objects_placed']} of {metrics['objects_total']}, dropped "
               f"{metrics['objects_dropped']}, {metrics['grasp_attempts']} grasp attempts; "
-              f"phase {metrics['phases'][-1][1]}{failure}")
+              f"phase {metrics['phases'][-1][1]}")
         print(f"wrote {out}/metrics.json, map.png, tables.png, map.pgm, map.yaml")
+        if metrics["failure"]:
+            print(f"youbot-drake {args.command}: the mission failed: {metrics['failure']}", file=sys.stderr)
     else:
         print(f"wrote {out}/metrics.json, map.png, map.pgm, map.yaml")
     return metrics
@@ -204,8 +208,8 @@ def make_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
     try:
-        args.run(args)
+        metrics = args.run(args)
     except (ScenarioError, UsageError) as e:
         print(f"youbot-drake {args.command}: error: {e}", file=sys.stderr)
         return EXIT_USAGE
-    return 0
+    return EXIT_MISSION_FAILED if metrics.get("failure") else 0

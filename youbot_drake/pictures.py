@@ -117,8 +117,8 @@ def save_tables_picture(grid, manipulation, path, title: str = "") -> None:
     for i, t in enumerate(tables):
         label, colour = ROLE_OF_SEEN.get(manipulation.roles.get(i), ("not looked at", "#868e96"))
         ax.add_patch(patches.Circle(t.center_xy, t.radius_m, fill=False, edgecolor=colour, linewidth=1.5))
-        ax.annotate(f"{i}: {label}", t.center_xy, xytext=(0, 12), textcoords="offset points", ha="center",
-                    fontsize=7, color=colour)
+        ax.annotate(f"{i}: {label}", t.center_xy, xytext=(0, 12 if i % 2 == 0 else -18), textcoords="offset points",
+                    ha="center", fontsize=7, color=colour)
     ax.set_aspect("equal")
     ax.set_title(title or "tables found", fontsize=9)
     for i, t in enumerate(tables):

@@ -458,28 +458,34 @@ def _costs_from(grid, pose, s: GoToSettings):
     return cost_to_go(grid.costmap(s.robot_radius_m), grid.world_to_cell(pose[:2]), grid.resolution_m).costs
 
 
+def _around(table_xy, distance_m: float, count: int = 24) -> np.ndarray:
+    """Points evenly around a table's centre, `distance_m` from it."""
+    a = np.linspace(-math.pi, math.pi, count, endpoint=False)
+    return np.asarray(table_xy) + distance_m * np.stack([np.cos(a), np.sin(a)], axis=1)
+
+
+def _cheapest(grid, costs, points):
+    """The point of the cheapest reachable cell and its cost, or (None, inf)."""
+    cells = grid.world_to_cell(points)
+    inside = grid.contains(cells)
+    cost = np.full(len(points), math.inf)
+    cost[inside] = costs[cells[inside, 0], cells[inside, 1]]
+    best = int(np.argmin(cost))
+    return (points[best], float(cost[best])) if np.isfinite(cost[best]) else (None, math.inf)
+
+
 def _view_cost(costs, grid, table_xy, s: ManipulationSettings) -> float:
-    best = math.inf
-    for a in np.linspace(-math.pi, math.pi, 24, endpoint=False):
-        p = np.asarray(table_xy) + s.view_distance_m * np.array([math.cos(a), math.sin(a)])
-        cell = grid.world_to_cell(p)
-        if grid.contains(cell):
-            best = min(best, float(costs[tuple(cell)]))
-    return best
+    return _cheapest(grid, costs, _around(table_xy, s.view_distance_m))[1]
+
+
+def _facing(p, table_xy) -> np.ndarray:
+    return np.array([p[0], p[1], math.atan2(table_xy[1] - p[1], table_xy[0] - p[0])])
 
 
 def view_pose(grid, pose, table_xy, s: ManipulationSettings):
     """The cheapest reachable point `view_distance_m` from the table's centre, facing it."""
-    costs = _costs_from(grid, pose, s.goto)
-    best, best_cost = None, math.inf
-    for a in np.linspace(-math.pi, math.pi, 24, endpoint=False):
-        p = np.asarray(table_xy) + s.view_distance_m * np.array([math.cos(a), math.sin(a)])
-        cell = grid.world_to_cell(p)
-        if grid.contains(cell) and costs[tuple(cell)] < best_cost:
-            best, best_cost = p, float(costs[tuple(cell)])
-    if best is None:
-        return None
-    return np.array([best[0], best[1], math.atan2(table_xy[1] - best[1], table_xy[0] - best[0])])
+    best, _ = _cheapest(grid, _costs_from(grid, pose, s.goto), _around(table_xy, s.view_distance_m))
+    return None if best is None else _facing(best, table_xy)
 
 
 def model_view_poses(grid, pose, table_xy, s: ManipulationSettings) -> list:
@@ -489,12 +495,11 @@ def model_view_poses(grid, pose, table_xy, s: ManipulationSettings) -> list:
     a0 = math.atan2(pose[1] - table_xy[1], pose[0] - table_xy[0])
     poses = []
     for k in range(1, s.model_views):
-        for da in (0.0, 0.3, -0.3, 0.6, -0.6):
+        for da in (0.0, 0.3, -0.3, 0.6, -0.6):  # the side itself, or as near it as is reachable
             a = a0 + 2 * math.pi * k / s.model_views + da
             p = np.asarray(table_xy) + s.view_distance_m * np.array([math.cos(a), math.sin(a)])
-            cell = grid.world_to_cell(p)
-            if grid.contains(cell) and np.isfinite(costs[tuple(cell)]):
-                poses.append(np.array([p[0], p[1], math.atan2(table_xy[1] - p[1], table_xy[0] - p[0])]))
+            if _cheapest(grid, costs, p[None])[0] is not None:
+                poses.append(_facing(p, table_xy))
                 break
     return poses
 

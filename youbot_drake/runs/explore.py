@@ -45,8 +45,9 @@ class ExploreOptions:
     record: str | None = None
     meshcat: object = None  # a Meshcat to show the run live (or to record)
     quiet: bool = False
-    # The whole mission: after exploring, move the source table's objects to the target table.
-    manipulate: bool = False
+    # The whole mission: after exploring, move the source table's objects to the target table
+    # (True, or the mission.manipulate.ManipulationSettings to do it with).
+    manipulate: object = False
     # A map to start from (an OccupancyGrid, e.g. OccupancyGrid.from_ros_map of a saved map).
     initial_grid: object = None
 
@@ -83,7 +84,9 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
     milestone = LOCALIZATION_MILESTONE[options.localization]
     scenario.seed = options.seed
     scenario.sensors.beacons.max_range_m = BEACON_RANGE_M[options.localization]
-    truth = true_map(scenario)
+    start = options.initial_grid
+    truth = true_map(scenario) if start is None else true_map(scenario, start.center_xy, start.settings.size_m,
+                                                             start.resolution_m)
     builder = DiagramBuilder()
     station = builder.AddSystem(make_station(scenario, options.meshcat))
     camera = scenario.sensors.camera
@@ -92,7 +95,7 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
                                                 manipulation=options.manipulate,
                                                 num_camera_points=camera.depth_width_px * camera.depth_height_px,
                                                 initial_grid=options.initial_grid))
-    connect_autonomy(builder, station, autonomy, milestone, manipulation=options.manipulate)
+    connect_autonomy(builder, station, autonomy, milestone, manipulation=bool(options.manipulate))
     period = scenario.control_period_s
     true_log = builder.AddSystem(VectorLogSink(3, publish_period=period))
     estimate_log = builder.AddSystem(VectorLogSink(3, publish_period=period))
