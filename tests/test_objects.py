@@ -280,3 +280,13 @@ def test_cluster_objects_is_quick(house, table1_cloud):
     start = time.perf_counter()
     cluster_objects(points)
     assert time.perf_counter() - start < 1.0
+
+
+def test_one_object_split_by_a_misaligned_view_is_merged_back_into_one():
+    rng = np.random.default_rng(3)
+    y, z = np.meshgrid(np.linspace(-0.025, 0.025, 12), np.linspace(0.19, 0.245, 12))
+    face = np.stack([np.full(y.size, -0.025), y.ravel(), z.ravel()], axis=1)
+    shifted = face + [0.016, 0.0, 0.0]  # the same face from a second pose, 16 mm off
+    points = np.vstack([face, shifted]) + rng.normal(0, 0.0005, (2 * len(face), 3))
+    assert len(cluster_objects(points, eps_m=0.01, merge_m=0.0)) == 2
+    assert len(cluster_objects(points, eps_m=0.01)) == 1

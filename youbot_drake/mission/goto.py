@@ -38,8 +38,9 @@ class GoToSettings:
     turn_tolerance_rad: float = math.radians(3.0)
     position_tolerance_m: float = 0.008
     yaw_tolerance_rad: float = math.radians(1.0)
-    # Give up a goal that is not reached in this long (s).
-    timeout_s: float = 120.0
+    # Give up a goal that is not reached in this long (s): across the course's house at
+    # 0.5 m/s takes about 40 s.
+    timeout_s: float = 90.0
 
 
 class GoTo:

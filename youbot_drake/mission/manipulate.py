@@ -11,9 +11,10 @@ The phases, in order (transitions.py has the table):
 - find_tables: three round tables on the occupancy map (perception.tables);
 - inspect_tables: drive to a view point of each table, nearest first, sweep the camera over
   it with a narrow view angle and classify its points: empty (the target), objects spread
-  (the source, table 1) or packed (table 2);
-- model_table: views of the source table from other sides; the points above its top are
-  clustered into objects (perception.objects);
+  (the source, table 1) or packed (table 2); until both the target and the source are known;
+- model_table: as soon as the source is found, views of it from other sides; the points above
+  its top are clustered into objects (perception.objects); back to inspect_tables if the
+  target is still unknown;
 - fetch: the next object (nearest first): a base pose beside the table from which the arm
   reaches it sideways, a route there, then a close narrow look that refines its estimate;
 - pick: to pre-grasp, approach, close, check the fingers' opening (a miss goes back to fetch
@@ -127,6 +128,7 @@ class Manipulation:
         self.attempts = {}        # object index -> grasp attempts so far
         self.placed = 0
         self.grasp_attempts = 0
+        self.knocked_over = []    # objects the robot saw lying where they had stood
         self.failure = None       # why the mission failed, if it did
         self.log = []             # (t, message): what happened, for the run's report
         self._step = None         # the current step: GoTo | Look | ArmPlay | Wait
@@ -134,9 +136,11 @@ class Manipulation:
         self._object = None       # the object being fetched / carried (index into objects)
         self._views = []          # view poses still to visit in model_table
         self._place = None        # (spot xy, approach yaw) of the object in hand
+        self._spots = None        # the target table's place plan (place_plan), made at the first carry
         self._held_width_m = None
         self._plan = None         # the pick or place plan being played
         self._undock_xy = None    # where to back out to from the pose the base is docked at
+        self._arm_background = None  # an arm motion played while the base drives (ArmPlay)
 
     # -- helpers --------------------------------------------------------------------------
 
@@ -150,9 +154,16 @@ class Manipulation:
         return self._step.step(t, commands.camera, r.camera_yaw, r.capture_count, r.camera_points,
                                self._world_from_base(tools, r.pose), tools.kinematics, tools.settings.look)
 
-    def _drive(self, t, r, tools):
-        """Steps the current GoTo: (twist, status)."""
-        return self._step.step(r.grid, r.pose, t, tools.settings.goto)
+    def _drive(self, t, r, tools, commands=None):
+        """Steps the current GoTo: (twist, status); and the background arm motion, if any
+        (the GoTo does not arrive before that motion is over)."""
+        twist, status = self._step.step(r.grid, r.pose, t, tools.settings.goto)
+        if self._arm_background is not None and commands is not None:
+            if self._arm_background.step(t, commands):
+                self._arm_background = None
+            elif status == "arrived":
+                return np.zeros(3), None
+        return twist, status
 
     def _go(self, goal, staging_xy=None) -> GoTo:
         """A GoTo that first backs out of where the base is docked, if it is; a goal with a
@@ -172,10 +183,7 @@ class Manipulation:
             return np.zeros(3), "no_tables"
         where = ", ".join(f"({s.center_xy[0]:.2f}, {s.center_xy[1]:.2f})" for s in self.tables)
         self._note(t, f"tables found at {where}")
-        # Nearest first along the floor.
-        costs = _costs_from(r.grid, r.pose, tools.settings.goto)
-        self._todo = sorted(range(len(self.tables)),
-                            key=lambda i: _view_cost(costs, r.grid, self.tables[i].center_xy, tools.settings))
+        self._todo = list(range(len(self.tables)))
         return np.zeros(3), "tables_found"
 
     # -- inspect_tables -------------------------------------------------------------------
@@ -192,13 +200,18 @@ class Manipulation:
                     self.failure = "no table with objects spread on it seen: no source table"
                 self._note(t, self.failure)
                 return np.zeros(3), "no_target"
-            index = self._todo[0]
-            pose = view_pose(r.grid, r.pose, self.tables[index].center_xy, s)
-            if pose is None:
+            # The nearest table left along the floor, from where the robot is now.
+            costs = _costs_from(r.grid, r.pose, s.goto)
+            views = {i: _cheapest(r.grid, costs, _around(self.tables[i].center_xy, s.view_distance_m))
+                     for i in self._todo}
+            index = min(self._todo, key=lambda i: views[i][1])
+            self._todo.remove(index)
+            self._todo.insert(0, index)
+            if views[index][0] is None:
                 self._note(t, f"table {index}: no view point reachable")
                 self._todo.pop(0)
                 return np.zeros(3), None
-            self._step = self._go(pose)
+            self._step = self._go(_facing(views[index][0], self.tables[index].center_xy))
         if isinstance(self._step, GoTo):
             twist, status = self._drive(t, r, tools)
             if status is None:
@@ -219,12 +232,14 @@ class Manipulation:
         self.table_points[index] = points
         self._note(t, f"table {index} at ({table.center_xy[0]:.2f}, {table.center_xy[1]:.2f}): {role} "
                       f"({len(points)} points above its top)")
+        self._step = None
         if role == "empty" and self.target is None:
             self.target = index
         elif role == "spread" and self.source is None:
+            # Model it now, while the robot is there.
             self.source = index
             self._views = model_view_poses(r.grid, r.pose, table.center_xy, s)
-        self._step = None
+            return np.zeros(3), "source_found"
         return np.zeros(3), None
 
     # -- model_table ----------------------------------------------------------------------
@@ -240,7 +255,9 @@ class Manipulation:
                 self._note(t, f"source table: {len(self.objects)} objects: " + "; ".join(
                     f"{o.shape} h {o.height_m:.3f} at ({o.center_xyz[0]:.3f}, {o.center_xyz[1]:.3f})"
                     for o in self.objects))
-                return np.zeros(3), ("objects_found" if self.objects else "no_objects")
+                if not self.objects:
+                    return np.zeros(3), "no_objects"
+                return np.zeros(3), ("objects_found" if self.target is not None else "modelled")
             self._step = self._go(self._views.pop(0))
         if isinstance(self._step, GoTo):
             twist, status = self._drive(t, r, tools)
@@ -260,16 +277,18 @@ class Manipulation:
 
     def fetch(self, t, r, commands, tools):
         s = tools.settings
-        table = self.tables[self.source]
         if self._step is None:
-            commands.arm, commands.gripper_m = np.array(ym.REST_POSE_RAD), ym.GRIPPER_OPEN_M
+            if self._arm_background is None:
+                commands.arm, commands.gripper_m = np.array(ym.REST_POSE_RAD), ym.GRIPPER_OPEN_M
             choice = self._choose_object(r, tools)
             if choice is None:
+                if self._arm_background is not None and not self._arm_background.step(t, commands):
+                    return np.zeros(3), None  # the arm's last motion first
                 return np.zeros(3), "nothing_left"
-            self._object, base = choice
-            self._step = self._go(base, _staging(base, table.center_xy, s.staging_m))
+            self._object, (base, staging) = choice
+            self._step = self._go(base, staging)
         if isinstance(self._step, GoTo):
-            twist, status = self._drive(t, r, tools)
+            twist, status = self._drive(t, r, tools, commands)
             if status is None:
                 return twist, None
             if status == "unreachable":
@@ -280,9 +299,9 @@ class Manipulation:
             self._step = Look(close_shots(r.pose, self.objects[self._object], tools.kinematics, s), t)
         if not self._look_step(t, r, commands, tools):
             return np.zeros(3), None
-        self._refine(self._object, self._step.points_W, self._step.camera_xy, t)
+        standing = self._refine(self._object, self._step.points_W, self._step.camera_xy, t)
         self._step = None
-        return np.zeros(3), "at_object"
+        return np.zeros(3), ("at_object" if standing else None)
 
     def _choose_object(self, r, tools):
         """The nearest object not given up that has a clear base pose: (index, base pose)."""
@@ -291,10 +310,13 @@ class Manipulation:
         if s.max_objects is not None and self.placed >= s.max_objects:
             return None
         left = [i for i, o in enumerate(self.objects) if o is not None and self.attempts.get(i, 0) < s.max_attempts]
+        passable = np.isfinite(r.grid.costmap(s.goto.robot_radius_m))
         for i in sorted(left, key=lambda i: np.linalg.norm(self.objects[i].center_xyz[:2] - r.pose[:2])):
-            base = grasp_base_pose(r.grid, table.center_xy, self.objects[i], s)
-            if base is not None:
-                return i, base
+            obj = self.objects[i]
+            docked = docked_pose(r.grid, passable, table.center_xy, obj.center_xyz[:2],
+                                 grasp_approaches(obj, table.center_xy), s)
+            if docked is not None:
+                return i, docked
             self._note(0.0, f"object {i}: no clear base pose beside the table")
             self._give_up(i)
         return None
@@ -302,23 +324,34 @@ class Manipulation:
     def _give_up(self, i):
         self.attempts[i] = 10**6
 
-    def _refine(self, i, points_W, camera_xy, t):
+    def _refine(self, i, points_W, camera_xy, t) -> bool:
         """The close look's estimate of where the object stands now (it may have been nudged).
         One view sees one side: its shape and height come from the table's model, and so
-        does a cylinder's yaw; a box's yaw from the faces seen now."""
+        does a cylinder's yaw; a box's yaw from the faces seen now. False if the object was
+        knocked over (lying, or lower than it stood): it is reported and given up."""
         old = self.objects[i]
         near = points_W[np.linalg.norm(points_W[:, :2] - old.center_xyz[:2], axis=1) < 0.06]
         found = cluster_objects(near, table_top_z_m=TABLE_HEIGHT_M, camera_xy=camera_xy) if len(near) else []
         if not found:
             self._note(t, f"object {i}: the close look saw nothing; keeping the table model's estimate")
-            return
+            return True
         new = min(found, key=lambda o: np.linalg.norm(o.center_xyz[:2] - old.center_xyz[:2]))
+        # Knocked over: now as low as a lying object (0.05 m) and lying, or well lower than it
+        # stood. The close look's narrow view may cut off a tall object's top, so a lower
+        # height alone is no sign.
+        if new.height_m < 0.055 and (new.lying or new.height_m < old.height_m - 0.02):
+            self._note(t, f"object {i} was knocked over (now {new.height_m * 100:.0f} cm high, "
+                          f"{old.height_m * 100:.0f} cm before): giving it up")
+            self.knocked_over.append(i)
+            self._give_up(i)
+            return False
         yaw = new.yaw_rad if (old.shape == "box" and new.shape == "box") else old.yaw_rad
         centre = np.array([new.center_xyz[0], new.center_xyz[1], old.center_xyz[2]])
         moved = np.linalg.norm(centre[:2] - old.center_xyz[:2])
         self._note(t, f"object {i}: the close look puts it {moved * 1e3:.0f} mm from the model's estimate, "
                       f"yaw {math.degrees(yaw - old.yaw_rad):+.1f} deg")
         self.objects[i] = dc.replace(old, center_xyz=centre, yaw_rad=yaw)
+        return True
 
     # -- pick -----------------------------------------------------------------------------
 
@@ -387,18 +420,17 @@ class Manipulation:
         s = tools.settings
         target = self.tables[self.target]
         if self._step is None:
-            spots = grasping.place_spots(target.center_xy, len(self.objects), s.place_radius_m)
-            for spot in spots[self.placed:]:
-                yaw = math.atan2(target.center_xy[1] - spot[1], target.center_xy[0] - spot[0])
-                base = clear_base_pose(r.grid, target.center_xy, spot, yaw, s)
-                if base is not None:
-                    self._place = (np.asarray(spot, dtype=float), yaw)
-                    self._step = self._go(base, _staging(base, target.center_xy, s.staging_m))
-                    break
-            else:
-                self.failure = "no clear base pose beside the target table"
+            if self._spots is None:
+                passable = np.isfinite(r.grid.costmap(s.goto.robot_radius_m))
+                self._spots = place_plan(r.grid, passable, target.center_xy, len(self.objects), s)
+                self._note(t, f"target table: {len(self._spots)} place spots with a clear base pose")
+            if self.placed >= len(self._spots):
+                self.failure = "no clear base pose beside the target table for another object"
                 self._note(t, self.failure)
                 return np.zeros(3), "unreachable"
+            spot, yaw, base, staging = self._spots[self.placed]
+            self._place = (spot, yaw)
+            self._step = self._go(base, staging)
         twist, status = self._drive(t, r, tools)
         if status == "arrived":
             self._step = None
@@ -438,9 +470,12 @@ class Manipulation:
             commands.gripper_m = ym.GRIPPER_OPEN_M
             if self._step.step(t):
                 self._todo.pop(0)
-                self._step = ArmPlay([self._plan.retreat, self._plan.to_rest], t)
+                self._step = ArmPlay([self._plan.retreat], t, settle_s=0.0)
             return np.zeros(3), None
         if self._step.step(t, commands):
+            # The arm goes to rest while the base backs out and drives on (the base moves away
+            # from the table, so the arm's clearance only grows).
+            self._arm_background = ArmPlay([self._plan.to_rest], t, settle_s=0.0)
             self.placed += 1
             self._note(t, f"object {self._object} placed ({self.placed} so far)")
             self.objects[self._object] = None
@@ -474,18 +509,8 @@ def _cheapest(grid, costs, points):
     return (points[best], float(cost[best])) if np.isfinite(cost[best]) else (None, math.inf)
 
 
-def _view_cost(costs, grid, table_xy, s: ManipulationSettings) -> float:
-    return _cheapest(grid, costs, _around(table_xy, s.view_distance_m))[1]
-
-
 def _facing(p, table_xy) -> np.ndarray:
     return np.array([p[0], p[1], math.atan2(table_xy[1] - p[1], table_xy[0] - p[0])])
-
-
-def view_pose(grid, pose, table_xy, s: ManipulationSettings):
-    """The cheapest reachable point `view_distance_m` from the table's centre, facing it."""
-    best, _ = _cheapest(grid, _costs_from(grid, pose, s.goto), _around(table_xy, s.view_distance_m))
-    return None if best is None else _facing(best, table_xy)
 
 
 def model_view_poses(grid, pose, table_xy, s: ManipulationSettings) -> list:
@@ -524,25 +549,67 @@ def close_shots(pose, obj, kinematics, s: ManipulationSettings) -> list[Shot]:
     return [Shot(float(wrap_angle(yaw + k * 0.6 * a)), a) for k in (0, -1, 1)]
 
 
-def _staging(base, table_xy, distance_m: float) -> np.ndarray:
+def docking(grid, passable, base, table_xy, s: ManipulationSettings):
+    """Where the base turns before it docks at `base` (x, y, yaw) beside a table: a point
+    straight out from the table through the base, on passable floor (the route can end
+    there and the base can turn there), from which the straight docking move keeps the
+    chassis, at the docked yaw, `min_clearance_m` from everything mapped. None if none is."""
     out = np.asarray(base[:2]) - np.asarray(table_xy)
-    return np.asarray(base[:2]) + distance_m * out / np.linalg.norm(out)
-
-
-def clear_base_pose(grid, table_xy, object_xy, approach_yaw: float, s: ManipulationSettings):
-    """A base pose (x, y, yaw) beside the table that reaches object_xy sideways along
-    approach_yaw, with the chassis clear of the map; left side first, then right. None if neither."""
-    for side in ("left", "right"):
-        try:
-            base = grasping.base_pose_beside(table_xy, object_xy, approach_yaw, side=side)
-        except ValueError:
+    out /= np.linalg.norm(out)
+    for distance in (s.staging_m, s.staging_m + 0.1, s.staging_m + 0.2, s.staging_m + 0.3):
+        staging = np.asarray(base[:2]) + distance * out
+        cell = grid.world_to_cell(staging)
+        if not (grid.contains(cell) and passable[tuple(cell)]):
             continue
-        pose = np.array([base.x_m, base.y_m, base.yaw_rad])
-        if footprint_clearance_m(grid, pose) >= s.min_clearance_m:
-            return pose
+        line = [np.array([*(base[:2] + k / 4 * (staging - base[:2])), base[2]]) for k in range(5)]
+        if min(footprint_clearance_m(grid, p) for p in line) >= s.min_clearance_m:
+            return staging
     return None
 
 
-def grasp_base_pose(grid, table_xy, obj, s: ManipulationSettings):
-    yaw = grasping.approach_yaw(obj.center_xyz[:2], obj.shape, obj.yaw_rad, table_xy)
-    return clear_base_pose(grid, table_xy, obj.center_xyz[:2], yaw, s)
+def docked_pose(grid, passable, table_xy, object_xy, approach_yaws, s: ManipulationSettings):
+    """A base pose (x, y, yaw) beside the table from which the arm reaches object_xy sideways
+    along one of `approach_yaws` (tried in order, left side then right), and its staging
+    point (see `docking`); None if none is clear."""
+    for yaw in approach_yaws:
+        for side in ("left", "right"):
+            try:
+                base = grasping.base_pose_beside(table_xy, object_xy, yaw, side=side)
+            except ValueError:
+                continue
+            pose = base.as_array()
+            staging = docking(grid, passable, pose, table_xy, s)
+            if staging is not None:
+                return pose, staging
+    return None
+
+
+def grasp_approaches(obj, table_xy) -> list[float]:
+    """Approach yaws for an object, the best first: a box along one of its face normals (the
+    nearest to the table's centre first), a cylinder towards the table's centre or up to 40
+    deg either side of it (a wall may stand behind the straight way)."""
+    first = grasping.approach_yaw(obj.center_xyz[:2], obj.shape, obj.yaw_rad, table_xy)
+    if obj.shape == "box":
+        return sorted((first + k * math.pi / 2 for k in range(4)),
+                      key=lambda a: abs(wrap_angle(a - grasping.approach_yaw(obj.center_xyz[:2], "cylinder", None,
+                                                                             table_xy))))[:3]
+    return [first + math.radians(d) for d in (0, 20, -20, 40, -40)]
+
+
+def place_plan(grid, passable, table_xy, count: int, s: ManipulationSettings) -> list:
+    """(spot, approach yaw, base pose, staging) for up to `count` objects on the target table:
+    spots spread evenly round it (grasping.place_spots), the pattern turned so that as many
+    as can be have a clear docked pose (walls may stand near a side of the table)."""
+    best = []
+    for k in range(12):
+        plan = []
+        for spot in grasping.place_spots(table_xy, count, s.place_radius_m, first_bearing_rad=2 * math.pi * k / (12 * count)):
+            yaw = math.atan2(table_xy[1] - spot[1], table_xy[0] - spot[0])
+            docked = docked_pose(grid, passable, table_xy, spot, [yaw], s)
+            if docked is not None:
+                plan.append((np.asarray(spot, dtype=float), yaw, *docked))
+        if len(plan) > len(best):
+            best = plan
+        if len(best) == count:
+            break
+    return best

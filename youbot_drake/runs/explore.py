@@ -197,6 +197,7 @@ def _manipulation_metrics(mission, sim, scenario, objects_start) -> dict:
         **manipulation_score(outcomes, scenario),
         "grasp_attempts": m.grasp_attempts,
         "objects_placed_believed": m.placed,
+        "objects_seen_knocked_over": len(m.knocked_over),
         "failure": m.failure,
         "tables_found": [[float(v) for v in t.center_xy] for t in m.tables],
         "table_roles": {str(i): role for i, role in m.roles.items()},
