@@ -550,20 +550,24 @@ def close_shots(pose, obj, kinematics, s: ManipulationSettings) -> list[Shot]:
 
 
 def docking(grid, passable, base, table_xy, s: ManipulationSettings):
-    """Where the base turns before it docks at `base` (x, y, yaw) beside a table: a point
-    straight out from the table through the base, on passable floor (the route can end
-    there and the base can turn there), from which the straight docking move keeps the
-    chassis, at the docked yaw, `min_clearance_m` from everything mapped. None if none is."""
+    """Where the base turns before it docks at `base` (x, y, yaw) beside a table: a point on
+    passable floor (the route can end there and the base can turn there) from which the
+    straight docking move keeps the chassis, at the docked yaw, `min_clearance_m` from
+    everything mapped. Straight out from the table first; beside a wall, out at a slant or
+    along the table's side (a sideways or a forward docking move). None if none is clear."""
     out = np.asarray(base[:2]) - np.asarray(table_xy)
     out /= np.linalg.norm(out)
-    for distance in (s.staging_m, s.staging_m + 0.1, s.staging_m + 0.2, s.staging_m + 0.3):
-        staging = np.asarray(base[:2]) + distance * out
-        cell = grid.world_to_cell(staging)
-        if not (grid.contains(cell) and passable[tuple(cell)]):
-            continue
-        line = [np.array([*(base[:2] + k / 4 * (staging - base[:2])), base[2]]) for k in range(5)]
-        if min(footprint_clearance_m(grid, p) for p in line) >= s.min_clearance_m:
-            return staging
+    for turn in np.radians([0, 45, -45, 90, -90]):
+        c, sn = math.cos(turn), math.sin(turn)
+        direction = np.array([c * out[0] - sn * out[1], sn * out[0] + c * out[1]])
+        for distance in (s.staging_m, s.staging_m + 0.1, s.staging_m + 0.2, s.staging_m + 0.3):
+            staging = np.asarray(base[:2]) + distance * direction
+            cell = grid.world_to_cell(staging)
+            if not (grid.contains(cell) and passable[tuple(cell)]):
+                continue
+            line = [np.array([*(base[:2] + k / 4 * (staging - base[:2])), base[2]]) for k in range(5)]
+            if min(footprint_clearance_m(grid, p) for p in line) >= s.min_clearance_m:
+                return staging
     return None
 
 
