@@ -7,7 +7,8 @@ and three tables; 512 rays over 240 deg, 5 m; scans ray-cast in 1 cm steps). The
 with update_scan along the drive at the true poses. Measured, as medians:
 - building the LikelihoodField, on the map half-way through the drive and at its end;
 - scan_log_likelihood of one scan for 1000 poses x 64 rays (a particle filter's update),
-  bilinear and nearest lookups;
+  bilinear, nearest and surface lookups, and with the beacon estimator's settings (32 rays,
+  surface, grazing rays left out);
 - match_scan (window +- 0.3 m, +- 0.1 rad) from guesses 0.2 m and 4 deg off the true pose, on
   scans along the drive, with the errors of the matches, and the errors' Mahalanobis distance
   in each match's covariance (is the tempered covariance honest?). Along a corridor a match
@@ -26,6 +27,7 @@ import numpy as np
 
 from benchmarks.planning_speed import RANGE_M, cast, house_map, lidar_angles, route_poses
 from benchmarks.report import write_report
+from youbot_drake.estimation.beacons import ScanMatchingSettings
 from youbot_drake.estimation.scan_matching import LikelihoodField, match_scan, scan_log_likelihood
 from youbot_drake.mapping.mapper import sensor_pose
 from youbot_drake.mapping.occupancy_grid import GridSettings, OccupancyGrid
@@ -49,7 +51,8 @@ def main(argv=None):
     parser.add_argument("--out", default="out/bench")
     args = parser.parse_args(argv)
 
-    grid = OccupancyGrid(GridSettings(resolution_m=0.05, size_m=args.size_m), (0.0, 0.0))
+    # Hits tracked, as the mapper does when the estimator matches scans ("surface" lookups).
+    grid = OccupancyGrid(GridSettings(resolution_m=0.05, size_m=args.size_m, track_hits=True), (0.0, 0.0))
     truth = house_map(grid)
     angles = lidar_angles()
     poses = np.array(route_poses())
@@ -70,7 +73,13 @@ def main(argv=None):
     particles = poses[k] + rng.normal(0, [0.1, 0.1, 0.05], size=(args.particles, 3))
     score_ms = {interpolation: median_ms(lambda: scan_log_likelihood(field, particles, angles, ranges, hit,
                                                                      interpolation=interpolation), args.repeats)
-                for interpolation in ("bilinear", "nearest")}
+                for interpolation in ("bilinear", "nearest", "surface")}
+    # The beacon estimator's weighing, with its settings (estimation/beacons.py).
+    sm = ScanMatchingSettings()
+    estimator_field = LikelihoodField(grid, sm.field)
+    estimator_ms = median_ms(lambda: scan_log_likelihood(
+        estimator_field, particles, angles, ranges, hit, max_rays=sm.max_rays, effective_rays=sm.effective_rays,
+        interpolation=sm.interpolation, min_incidence_rad=sm.min_incidence_rad), args.repeats)
 
     match_times, xy_errors, yaw_errors, minor_std, major_std, mahalanobis = [], [], [], [], [], []
     for k in np.linspace(0, len(poses) - 1, args.matches).astype(int):
@@ -94,6 +103,8 @@ def main(argv=None):
         "field": {"sigma_m": field.settings.sigma_m, "max_distance_m": field.settings.max_distance_m},
         "field_build_ms": build_ms,
         "scan_log_likelihood_ms": {"poses": args.particles, "rays": 64, **score_ms},
+        "estimator_weighing_ms": {"poses": args.particles, "rays": sm.max_rays, "interpolation": sm.interpolation,
+                                  "median": estimator_ms},
         "match_scan": {
             "scans": len(match_times),
             "median_ms": statistics.median(match_times) * 1e3,
@@ -113,6 +124,8 @@ def main(argv=None):
         print(f"  field build, {label}: {ms:.2f} ms")
     for interpolation, ms in score_ms.items():
         print(f"  scan_log_likelihood, {args.particles} poses x 64 rays, {interpolation}: {ms:.2f} ms")
+    print(f"  the beacon estimator's weighing ({args.particles} particles x {sm.max_rays} rays, {sm.interpolation}): "
+          f"{estimator_ms:.2f} ms")
     m = report["match_scan"]
     print(f"  match_scan: {m['median_ms']:.1f} ms (p90 {m['p90_ms']:.1f} ms); error median "
           f"{m['xy_error_m']['median'] * 100:.1f} cm, max {m['xy_error_m']['max'] * 100:.1f} cm, "

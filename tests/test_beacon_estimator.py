@@ -136,47 +136,56 @@ def test_an_update_does_not_touch_an_earlier_context():
     assert not np.array_equal(bench.output("pose"), pose)
 
 
-def test_with_scan_matching_it_reads_the_map_and_the_scan_and_stays_on_the_pose():
-    from pydrake.systems.analysis import Simulator as _Simulator
-
+def test_with_scan_matching_the_lidar_holds_the_pose_where_no_beacon_is_heard():
     from youbot_drake.estimation.beacons import ScanMatchingSettings
     from youbot_drake.mapping.mapper import sensor_pose
-    from youbot_drake.mapping.occupancy_grid import OccupancyGrid
+    from youbot_drake.mapping.occupancy_grid import GridSettings, OccupancyGrid
 
     beacons = np.array([[0.0, -1.9, 0.05], [1.9, 0.0, 0.05], [-1.9, 1.5, 0.05]])
     pose = np.array([0.3, -0.2, 0.4])
     angles = np.linspace(-2.0, 2.0, 512)
 
     def room_scan(base_pose):
-        """Exact ranges to the walls of a 4 x 4 m room around the origin."""
+        """Exact ranges to the walls of a 4 x 4 m room around the origin, with a 1 x 1 m pillar
+        at its (+x, +y) corner, so that the scan holds the pose in x and in y."""
         x, y, yaw = sensor_pose(base_pose)
         d = np.stack([np.cos(yaw + angles), np.sin(yaw + angles)])
-        with np.errstate(divide="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore"):
             tx = np.where(d[0] > 0, (2.0 - x) / d[0], (-2.0 - x) / d[0])
             ty = np.where(d[1] > 0, (2.0 - y) / d[1], (-2.0 - y) / d[1])
-        return np.minimum(tx, ty)
+            px, py = (1.0 - x) / d[0], (1.0 - y) / d[1]  # the pillar's -x and -y faces
+            px = np.where((px > 0) & (y + px * d[1] >= 1.0), px, np.inf)
+            py = np.where((py > 0) & (x + py * d[0] >= 1.0), py, np.inf)
+        return np.minimum.reduce([tx, ty, px, py])
 
-    from youbot_drake.mapping.occupancy_grid import GridSettings
+    # The mapper's grid: the estimator's own map takes its size and place, nothing else (it is
+    # left empty here: the scans the estimator matches are those it drew itself).
+    grid = OccupancyGrid(GridSettings(), center_xy=(0.0, 0.0))
 
-    grid = OccupancyGrid(GridSettings(track_hits=True), center_xy=(0.0, 0.0))
-    for k in range(5):  # the map, drawn from the true pose
-        grid.update_scan(sensor_pose(pose), angles, room_scan(pose), np.ones(512, bool), 5.0)
-    system = BeaconPoseEstimator(0.05, scan_matching=ScanMatchingSettings(min_occupied_cells=50), seed=2)
-    assert all(system.HasInputPort(p) for p in ("grid", "hokuyo.angles", "hokuyo.ranges", "hokuyo.hit"))
-    context = system.CreateDefaultContext()
-    ranges = np.linalg.norm(beacons - [pose[0], pose[1], 0.096], axis=1)
-    system.GetInputPort("beacons.ranges").FixValue(context, ranges)
-    system.GetInputPort("beacons.positions").FixValue(context, beacons.ravel())
-    system.GetInputPort("compass.yaw").FixValue(context, [pose[2]])
-    system.GetInputPort("odometry.pose").FixValue(context, np.zeros(3))
-    system.GetInputPort("grid").FixValue(context, grid)
-    system.GetInputPort("hokuyo.angles").FixValue(context, angles)
-    system.GetInputPort("hokuyo.ranges").FixValue(context, room_scan(pose))
-    system.GetInputPort("hokuyo.hit").FixValue(context, np.ones(512))
-    simulator = _Simulator(system, context)
-    simulator.AdvanceTo(1.0)
-    estimate = system.GetOutputPort("pose").Eval(context)
-    # The field measures distances to where the walls were seen in their cells: with cell
-    # centres instead (the faces here lie on cell edges) the scan pulled it 3.7 cm off.
-    assert np.linalg.norm(estimate[:2] - pose[:2]) < 0.015
-    assert system.update_seconds  # it ran
+    def run(scan_matching):
+        system = BeaconPoseEstimator(PERIOD, scan_matching=scan_matching, seed=2)
+        context = system.CreateDefaultContext()
+        fix = {"beacons.ranges": np.linalg.norm(beacons - [pose[0], pose[1], BASE_Z], axis=1),
+               "beacons.positions": beacons.ravel(), "compass.yaw": [pose[2]], "odometry.pose": np.zeros(3)}
+        if scan_matching is not None:
+            fix |= {"grid": grid, "hokuyo.angles": angles, "hokuyo.ranges": room_scan(pose), "hokuyo.hit": np.ones(512)}
+        for name, value in fix.items():
+            system.GetInputPort(name).FixValue(context, value)
+        simulator = Simulator(system, context)
+        simulator.AdvanceTo(2.0)  # localized on the three beacons, the room drawn
+        # Then none is heard, and the wheels slip: the odometry says 1 mm a tick forward, the
+        # robot stands still (and its scan with it).
+        system.GetInputPort("beacons.ranges").FixValue(context, np.full(3, np.nan))
+        for k in range(1, 61):
+            system.GetInputPort("odometry.pose").FixValue(context, [0.001 * k, 0.0, 0.0])
+            simulator.AdvanceTo(2.0 + k * PERIOD)
+        return np.linalg.norm(system.GetOutputPort("pose").Eval(context)[:2] - pose[:2])
+
+    held = run(ScanMatchingSettings(min_occupied_cells=50))
+    drifted = run(None)
+    print(f"after 6 cm of odometry slip: {held * 100:.1f} cm off with the scan, {drifted * 100:.1f} cm without")
+    assert not grid.occupied().any()
+    # One tick's scan counts as one independent ray (the map's errors repeat from tick to
+    # tick), and the map goes on being drawn from the estimate: against a slip this steady the
+    # lidar holds back part of it, not all.
+    assert drifted > 0.05 and held < 0.7 * drifted  # measured: 3.9 cm against 6.1

@@ -317,3 +317,36 @@ def test_weigh_by_another_reading_moves_the_estimate_towards_it():
     pf.weigh(-0.5 * np.sum((pf.xy - target) ** 2, axis=1) / 0.05**2)
     xy, _, covariance = pf.estimate()
     assert np.linalg.norm(xy - target) < 0.1 and covariance[0, 0] + covariance[1, 1] < 0.05
+
+
+def test_wheel_slip_the_compass_shows_widens_the_motion_noise():
+    """Beside a wall the wheels turn the base at twice the compass's rate and report no
+    translation, while the wall pushes the base away from the one beacon heard (house_2022
+    1.iii seed 1 measured 0.025 rad a step against 0.013 and 19 cm in 3 s): the filter follows
+    the beacon's range only if its motion noise lets the cloud slide."""
+    beacon = BEACONS[:1]
+    true = np.array([-0.8, -5.4, 0.0])
+    odometry = np.zeros(3)
+    outward = (true[:2] - beacon[0, :2]) / np.linalg.norm(true[:2] - beacon[0, :2])
+    rng = np.random.default_rng(5)
+
+    def run(settings):
+        pf = ParticleFilter(settings, np.random.default_rng(0), 5.0)
+        pf.initialize(np.array([2.0]), beacon, 0.0)
+        pf.xy = true[:2] + 0.02 * np.random.default_rng(1).standard_normal((settings.n_particles, 2))  # localized
+        pose, odo = true.copy(), odometry.copy()
+        errors = []
+        for _ in range(60):
+            odo_next = compose_planar(odo, (0.0, 0.0, 0.025))
+            pose = np.array([*(pose[:2] + 0.0032 * outward), pose[2] + 0.013])
+            ranges = np.array([np.hypot(*(pose[:2] - beacon[0, :2])) + rng.normal(0.0, 0.01)])
+            ranges = np.hypot(ranges, BASE_Z - beacon[0, 2])
+            pf.step(relative_pose(odo, odo_next), ranges, beacon, wrap_angle(pose[2]))
+            odo = odo_next
+            errors.append(np.linalg.norm(pf.estimate()[0] - pose[:2]))
+        return max(errors)
+
+    with_slip = run(ParticleFilterSettings())
+    without = run(dc.replace(ParticleFilterSettings(), slip_translation_m_per_rad=0.0))
+    print(f"max error over a 19 cm push: {with_slip * 100:.1f} cm with the slip noise, {without * 100:.1f} cm without")
+    assert with_slip < 0.05 and without > 2 * with_slip

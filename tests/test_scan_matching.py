@@ -102,11 +102,12 @@ def test_field_values_the_model_on_seen_cells_and_the_floor_elsewhere(room_field
     grid = mapped(ROOM, ROOM_TOUR)
     settings = room_field.settings
     distance = ndimage.distance_transform_edt(~grid.occupied(), sampling=grid.resolution_m)
-    expected = np.where(grid.logodds != 0, settings.log_likelihood_at(distance), room_field.floor)
+    near_or_seen = (grid.logodds != 0) | (distance < settings.unseen_band_m)
+    expected = np.where(near_or_seen, settings.log_likelihood_at(distance), room_field.floor)
     assert room_field.log_likelihood.dtype == np.float32
     np.testing.assert_allclose(room_field.log_likelihood, expected, rtol=1e-6, atol=1e-5)
     assert room_field.log_likelihood.max() == pytest.approx(settings.log_likelihood_at(0.0), rel=1e-6)
-    # Off the grid, behind the room's walls (never seen): the floor.
+    # Off the grid, and behind the room's walls beyond the band (never seen): the floor.
     outside = np.array([[40.0, 0.0], [0.0, -40.0], [3.5, 0.0], [-3.4, 1.0]])
     np.testing.assert_allclose(room_field.lookup(outside), room_field.floor, rtol=1e-6)
     np.testing.assert_allclose(room_field.lookup(outside, "nearest"), room_field.floor, rtol=1e-6)
@@ -189,6 +190,31 @@ def test_match_is_as_exact_as_the_map_when_walls_fall_anywhere_in_their_cells(sh
     assert abs(match.pose[2] - true[2]) < math.radians(0.5)
 
 
+def test_the_scan_likelihood_is_not_pulled_off_the_walls_by_the_unseen_cells_behind_them():
+    # Faces anywhere in their cells (not on centres), the map drawn at the true poses, hits
+    # tracked: the likelihood's peak around the true pose, as a particle filter weighs it.
+    # (Measured here: 0.09 cm off with the band, 1.1 cm with every unseen cell floored.)
+    room = shifted(ROOM_ON_BOUNDARIES, 0.013)
+    grid = OccupancyGrid(GridSettings(resolution_m=0.05, size_m=10.0, track_hits=True))
+    for pose in ROOM_TOUR:
+        grid.update_scan(sensor_pose(pose), ANGLES, *cast(room, pose), RANGE_M)
+    offsets = np.stack(np.meshgrid(*[np.linspace(-0.06, 0.06, 25)] * 2, indexing="ij"), axis=-1).reshape(-1, 2)
+
+    def peak_offsets(settings):
+        field = LikelihoodField(grid, settings)
+        out = []
+        for true in ROOM_TOUR:
+            poses = np.column_stack([true[0] + offsets[:, 0], true[1] + offsets[:, 1], np.full(len(offsets), true[2])])
+            score = scan_log_likelihood(field, poses, ANGLES, *cast(room, true), max_rays=32, interpolation="surface")
+            w = np.exp(score - score.max())
+            out.append(np.hypot(*(w @ offsets / w.sum())))
+        return np.array(out)
+
+    banded = peak_offsets(LikelihoodFieldSettings())
+    floored = peak_offsets(LikelihoodFieldSettings(unseen_band_m=0.0))
+    assert np.median(banded) < 0.005 and np.median(floored) > 0.008
+
+
 def test_corridor_match_is_loose_along_the_corridor_only(corridor_field):
     true = np.array([0.31, 0.12, 0.05])
     ranges, hit = cast(CORRIDOR, true)
@@ -201,7 +227,7 @@ def test_corridor_match_is_loose_along_the_corridor_only(corridor_field):
     assert match.covariance[0, 0] > 25 * match.covariance[1, 1]
     assert match.xy_std_ratio > 5
     assert abs(math.sin(match.xy_major_axis_rad)) < 0.1
-    assert match.information[0, 0] < 1e-3 * match.information[1, 1]
+    assert match.information[0, 0] < 3e-3 * match.information[1, 1]
 
 
 def test_empty_map_gives_a_flat_score_and_the_guess_back():
@@ -233,3 +259,17 @@ def test_scan_without_hits_scores_zero(room_field):
 def test_unusable_settings_are_named():
     with pytest.raises(ValueError, match="sigma_m"):
         LikelihoodField(OccupancyGrid(GridSettings(size_m=2.0)), LikelihoodFieldSettings(sigma_m=0.0))
+
+
+def test_rays_that_graze_their_wall_are_left_out():
+    # In the corridor, looking along it: the far rays meet the walls edge-on.
+    ranges, hit = cast(CORRIDOR, (0.0, 0.0, 0.0))
+    every = scan_rays(ANGLES, ranges, hit, max_rays=ANGLES.size)
+    steep = scan_rays(ANGLES, ranges, hit, max_rays=ANGLES.size, min_incidence_rad=math.radians(20))
+    assert set(steep) < set(every)
+    # A ray at angle a from the sensor meets a wall along x at incidence |a| (the walls'
+    # direction): the kept rays all meet theirs at 20 deg or more, and those that do are kept
+    # (but for the last two before a gap).
+    incidence = np.degrees(np.abs(np.arcsin(np.sin(ANGLES))))
+    assert np.all(incidence[steep] >= 19.9)
+    assert len(steep) >= 0.9 * np.sum((incidence >= 20.5) & hit)

@@ -11,6 +11,13 @@ particles. Each control step:
 - `resample`: systematic (low-variance) resampling when the effective sample size is low.
 
 Modelling choices, and why they suit the course:
+- Wheel slip: where the base rubs a wall or a table while it turns, the wheels spin but the
+  base is pushed: the odometry then reports a pure rotation while the base slides (house_2022
+  1.iii seed 1: 19 cm in 3 s beside a wall, the odometry's yaw rate twice the compass's). The
+  compass shows it: `step` compares the odometry's yaw increment with the compass's and widens
+  that step's translation noise by slip_translation_m_per_rad times the difference (a base
+  turning about a point up to about half its length away). Off the walls the two agree within
+  0.003 rad a step (the wheels' own slip), which widens the noise by about a millimetre.
 - Compass: the course's compass is exact, so it is used as the yaw proposal: each update
   draws the particles' yaw from N(compass, compass_noise_std_rad). Their weights need no
   correction for it because the motion model's yaw spread is far wider than the compass's.
@@ -70,6 +77,9 @@ class ParticleFilterSettings:
     rotation_noise_fraction: float = 0.05  # of the step's rotation (rad/rad)
     rotation_noise_per_m: float = 0.05  # slip turns the base as it drives (rad per m of travel)
     rotation_noise_floor_rad: float = 0.001  # per step
+    # Slip against the world (see the module): translation noise per rad of disagreement
+    # between the odometry's and the compass's yaw increments (m/rad).
+    slip_translation_m_per_rad: float = 0.4
     # Measurement models.
     beacon_noise_std_m: float = 0.01  # the sensor's (YOUBOT.md)
     # The range likelihood is this many times wider than the sensor's noise: a 1 cm likelihood
@@ -96,7 +106,7 @@ class ParticleFilterSettings:
         if not (isinstance(self.n_particles, int) and self.n_particles >= 2):
             out.append(("n_particles", "an integer >= 2", self.n_particles))
         for key in ("translation_noise_fraction", "translation_noise_floor_m", "rotation_noise_fraction",
-                    "rotation_noise_per_m", "rotation_noise_floor_rad"):
+                    "rotation_noise_per_m", "rotation_noise_floor_rad", "slip_translation_m_per_rad"):
             if not getattr(self, key) >= 0:
                 out.append((key, "a standard deviation >= 0", getattr(self, key)))
         for key in ("beacon_noise_std_m", "range_likelihood_inflation", "compass_noise_std_rad",
@@ -157,6 +167,7 @@ class ParticleFilter:
         self.initialized = False
         self.lost_count = 0  # steps running with the heard ranges unlikely under the cloud
         self.recoveries = 0
+        self.last_compass_yaw = math.nan  # the last update's compass reading, for the slip
 
     # --- the filter's steps -------------------------------------------------------------
 
@@ -171,18 +182,21 @@ class ParticleFilter:
             self.yaw = self.rng.uniform(-np.pi, np.pi, n)
         self.initialized = True
         self.lost_count = 0
+        self.last_compass_yaw = float(yaw)
         log_likelihood, _ = self._log_likelihood(ranges, beacons, heard)
         self.log_weights = _normalised(log_likelihood)
         self.resample()
 
-    def predict(self, odometry_delta_xyyaw) -> None:
+    def predict(self, odometry_delta_xyyaw, slip_rad: float = 0.0) -> None:
         """Moves every particle by the odometry increment (dx, dy, dyaw, in the robot's frame
-        at the previous step) with noise proportional to the motion."""
+        at the previous step) with noise proportional to the motion, and to slip_rad, how far
+        (rad) the odometry's yaw increment is from the true one (the compass's; see the module)."""
         self._require_initialized()
         dx, dy, dyaw = np.asarray(odometry_delta_xyyaw, dtype=float)
         s = self.settings
         travel = math.hypot(dx, dy)
-        translation_std = s.translation_noise_floor_m + s.translation_noise_fraction * travel
+        translation_std = (s.translation_noise_floor_m + s.translation_noise_fraction * travel
+                           + s.slip_translation_m_per_rad * abs(slip_rad))
         rotation_std = (s.rotation_noise_floor_rad + s.rotation_noise_fraction * abs(dyaw)
                         + s.rotation_noise_per_m * travel)
         noise = self.rng.standard_normal((len(self.yaw), 3))
@@ -198,6 +212,7 @@ class ParticleFilter:
         self._require_initialized()
         ranges, beacons, heard = self._readings(ranges, beacons_xyz)
         s = self.settings
+        self.last_compass_yaw = float(yaw)
         if np.isfinite(yaw):
             self.yaw = wrap_angle(yaw + s.compass_noise_std_rad * self.rng.standard_normal(len(self.yaw)))
         n_heard = int(heard.sum())
@@ -239,8 +254,12 @@ class ParticleFilter:
         return True
 
     def step(self, odometry_delta_xyyaw, ranges, beacons_xyz, yaw) -> None:
-        """predict, update, resample: one control step."""
-        self.predict(odometry_delta_xyyaw)
+        """predict, update, resample: one control step. The slip is the odometry's yaw
+        increment minus the compass's since the previous step (0 without both readings)."""
+        slip = 0.0
+        if np.isfinite(yaw) and np.isfinite(self.last_compass_yaw):
+            slip = float(wrap_angle(odometry_delta_xyyaw[2] - (yaw - self.last_compass_yaw)))
+        self.predict(odometry_delta_xyyaw, slip)
         self.update(ranges, beacons_xyz, yaw)
         self.resample()
 

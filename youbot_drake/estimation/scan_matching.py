@@ -8,12 +8,18 @@ correlative scan matcher (milestones 1.iii and 1.iv, where beacons alone cannot 
   (`grid.occupied()`; the log-odds themselves are not used: one hit already makes a cell
   occupied, and a wall seen many times is no more a wall). The second term is a uniform floor
   for hits the map does not explain (an object not yet mapped, a person, a table's edge). Cells
-  never seen (log-odds exactly 0), cells d >= max_distance_m from any occupied cell and points
-  off the grid get the floor exactly: an endpoint in the unexplored part says nothing either
-  way. So an endpoint just *behind* a mapped wall (in the unseen cells there) scores the floor,
-  one just in front of it scores the Gaussian: the field is steeper behind walls, as a lidar
-  cannot see through them. Built with one distance transform over the bounding box of the seen
-  cells (padded by max_distance_m), so its cost follows the explored area.
+  d >= max_distance_m from any occupied cell, points off the grid, and cells never seen (log-odds
+  exactly 0) further than unseen_band_m from an occupied cell get the floor exactly: an
+  endpoint in the unexplored part says nothing either way. The band matters: a wall's occupied
+  cell is 5 cm deep and the cells behind it are never seen, so with no band an endpoint a
+  centimetre or two behind the face where the hits fell already scores the floor, while one as
+  far in front scores the Gaussian. That one-sided cut pulls every match away from the walls it
+  sees (measured, house_2022 1.iii seed 1, a map drawn at the true poses, 104 scans, 32 rays:
+  the likelihood's peak lay 1.25 cm from the true pose, median, 1.85 cm p90; with a band of
+  0.08 m, one cell and its diagonal, 0.13 cm and 0.38 cm). In a particle filter that pull
+  drags the pose, the map drawn from it follows, and the next scan pulls again. Built with one
+  distance transform over the bounding box of the seen cells (padded by max_distance_m), so its
+  cost follows the explored area.
 - `scan_log_likelihood`: the sum of endpoint log-likelihoods over a fixed subsample of a scan's
   hit rays, for N base poses at once, as (N, k) arrays.
 - `match_scan`: an exhaustive search over a grid of poses around a guess, refined on finer
@@ -51,6 +57,8 @@ from youbot_drake.youbot_model import HOKUYO_OFFSET_XY
 DEFAULT_EFFECTIVE_RAYS = 8.0
 # match_scan: at most this many re-centrings of a refinement grid.
 MAX_REFINE_MOVES = 4
+# A "surface" lookup's stand-in for no wall near (m): far beyond any max_distance_m.
+FAR_M = 1.0e4
 
 
 @dc.dataclass
@@ -64,6 +72,9 @@ class LikelihoodFieldSettings:
     hit_weight: float = 0.9  # the share of endpoints the map explains ...
     random_weight: float = 0.1  # ... and of the others, spread uniformly over [0, range_max_m]
     range_max_m: float = 5.0  # the lidar's (YOUBOT.md)
+    # Never-seen cells get the Gaussian only this close (m, centre to centre) to an occupied
+    # cell, the floor beyond (see the module): 0 floors them all, inf none.
+    unseen_band_m: float = 0.08
 
     def problems(self) -> list[tuple[str, str, object]]:
         """(field, what was expected, what it got) for every unusable value; [] when all is well."""
@@ -72,6 +83,8 @@ class LikelihoodFieldSettings:
             value = getattr(self, key)
             if not (value > 0 and math.isfinite(value)):
                 out.append((key, "a positive finite number", value))
+        if not self.unseen_band_m >= 0:
+            out.append(("unseen_band_m", "a distance >= 0 (m)", self.unseen_band_m))
         return out
 
     def log_likelihood_at(self, distance_m):
@@ -116,21 +129,28 @@ class LikelihoodField:
             # transform runs on the occupied cells' bounding box padded by that (plus one cell
             # for the edge of the pad): the same values as over the whole grid.
             pad = int(math.ceil(settings.max_distance_m / self.resolution_m)) + 1
-            window = (slice(max(rows[0] - pad, 0), rows[-1] + pad + 1),
-                      slice(max(cols[0] - pad, 0), cols[-1] + pad + 1))
+            window = (slice(max(rows[0] - pad, 0), min(rows[-1] + pad + 1, n_rows)),
+                      slice(max(cols[0] - pad, 0), min(cols[-1] + pad + 1, n_cols)))
             distance, nearest = ndimage.distance_transform_edt(~occupied[window], sampling=self.resolution_m,
                                                                return_indices=True)
             local = settings.log_likelihood_at(distance).astype(np.float32)
-            local[~seen[window]] = self.floor
+            local[~seen[window] & (distance >= settings.unseen_band_m)] = self.floor
             self.log_likelihood[window] = local
-            # For "surface" lookups: each cell's nearest occupied cell's mean hit point.
-            self._surface = np.full((n_rows, n_cols, 2), np.nan)
+        # For "surface" lookups, per cell (float32, padded like the field by one cell): the
+        # nearest occupied cell's mean hit point (FAR_M where an endpoint gets the floor) and
+        # the direction of the wall face through it (0, 0 where there is no straight face).
+        surface = np.zeros((4, n_rows + 2, n_cols + 2), dtype=np.float32)
+        surface[:2] = FAR_M
+        if rows.size:
             hits = grid.hit_points()[window]
-            near_points = hits[nearest[0], nearest[1]]
-            near_points[~seen[window] | (distance >= settings.max_distance_m)] = np.nan
-            self._surface[window] = near_points
-        else:
-            self._surface = np.full((n_rows, n_cols, 2), np.nan)
+            tangents = _face_tangents(hits, occupied[window])
+            near = (nearest[0], nearest[1])
+            unexplained = (distance >= settings.max_distance_m) | (~seen[window] & (distance >= settings.unseen_band_m))
+            inner = (slice(window[0].start + 1, window[0].stop + 1), slice(window[1].start + 1, window[1].stop + 1))
+            for axis in range(2):
+                surface[axis][inner] = np.where(unexplained, FAR_M, hits[..., axis][near])
+                surface[2 + axis][inner] = tangents[..., axis][near]
+        self._surface_x, self._surface_y, self._tangent_x, self._tangent_y = surface.reshape(4, -1)
         self._padded = padded
         self._flat = padded.reshape(-1)
 
@@ -138,28 +158,50 @@ class LikelihoodField:
     def shape(self) -> tuple[int, int]:
         return self.log_likelihood.shape
 
+    def _log_likelihood_of_squared_distance(self, d2):
+        """settings.log_likelihood_at(sqrt(d2)) in float32, for arrays of squared distances (m^2)."""
+        s = self.settings
+        peak = np.float32(s.hit_weight / (math.sqrt(2 * math.pi) * s.sigma_m))
+        density = np.exp(d2 * np.float32(-0.5 / s.sigma_m**2)) * peak
+        density[d2 >= np.float32(s.max_distance_m**2)] = 0.0
+        density += np.float32(s.floor_density)
+        return np.log(density, out=density)
+
     def lookup(self, xy, interpolation: str = "bilinear") -> np.ndarray:
         """The log-likelihood of endpoints at points xy (..., 2) m; shape (...), float32.
 
         "bilinear" interpolates between cell centres (continuous in the point, which the
         matcher's refinement needs); "nearest" takes the value of the cell holding the point
-        (half the time). Points off the grid get the floor (within half a cell of its edge,
-        bilinear blends the edge cell with the floor). Points must be finite.
+        (half the time); "surface" measures the distance to the wall face through the nearest
+        occupied cell's mean hit point (the grid must track hits: GridSettings.track_hits;
+        otherwise the hit points are the cells' centres). Points off the grid get the floor
+        (within half a cell of its edge, bilinear blends the edge cell with the floor). Points
+        must be finite.
         """
         xy = np.asarray(xy)
         n_rows, n_cols = self.shape
         res = self.resolution_m
-        if interpolation == "surface":
-            # The exact distance to the nearest occupied cell's mean hit point (where its wall
-            # was seen), not to its centre: no half-cell pull towards the cells' centres.
-            col = np.floor((xy[..., 0] - self.lower_left_xy[0]) / res).astype(np.intp)
-            row = np.floor((xy[..., 1] - self.lower_left_xy[1]) / res).astype(np.intp)
-            inside = (row >= 0) & (row < n_rows) & (col >= 0) & (col < n_cols)
-            near = self._surface[np.clip(row, 0, n_rows - 1), np.clip(col, 0, n_cols - 1)]
-            d = np.linalg.norm(xy - near, axis=-1)
-            d = np.where(inside & np.isfinite(d), d, np.inf)
-            return self.settings.log_likelihood_at(d).astype(np.float32)
         width = n_cols + 2
+        if interpolation == "surface":
+            # The distance to the wall face through the nearest occupied cell's mean hit point
+            # (where its wall was seen), not to the cell's centre: no half-cell pull towards
+            # the cells' centres; and across the face, not to the point: along a straight wall
+            # the distance to its cells' hit points, 5 cm apart, would rise and fall by up to
+            # 2.5 cm, a ripple that tells the pose along the wall what the wall does not.
+            # The part along the face is discounted by at most a cell (past a wall's end the
+            # distance grows again). float32 throughout: this is the particle filter's inner loop.
+            x = xy[..., 0].astype(np.float32)
+            y = xy[..., 1].astype(np.float32)
+            col = np.floor((x - np.float32(self.lower_left_xy[0])) * np.float32(1 / res))
+            row = np.floor((y - np.float32(self.lower_left_xy[1])) * np.float32(1 / res))
+            np.clip(col, -1, n_cols, out=col)  # off the grid: onto the padding, FAR_M away
+            np.clip(row, -1, n_rows, out=row)
+            index = (row.astype(np.intp) + 1) * width + (col.astype(np.intp) + 1)
+            dx = x - self._surface_x[index]
+            dy = y - self._surface_y[index]
+            along = dx * self._tangent_x[index] + dy * self._tangent_y[index]
+            np.clip(along, -res, res, out=along)
+            return self._log_likelihood_of_squared_distance(dx * dx + dy * dy - along * along)
         # Coordinates in padded cells: padded cell j's centre is at j.
         u = (xy[..., 0] - self.lower_left_xy[0]) / res + 0.5
         v = (xy[..., 1] - self.lower_left_xy[1]) / res + 0.5
@@ -182,22 +224,63 @@ class LikelihoodField:
         return low + fv * (high - low)
 
 
-def scan_rays(angles, ranges, hit, max_rays: int = 64) -> np.ndarray:
+def _face_tangents(hits, occupied, min_straightness: float = 10.0) -> np.ndarray:
+    """(rows, cols, 2) unit direction of the wall face at each occupied cell: the principal
+    axis of the mean hit points of the occupied cells in its 3 x 3 neighbourhood, where they lie
+    along a line (variance along it min_straightness times that across it, at least three
+    cells); (0, 0) elsewhere (a corner, a lone cell, a free cell)."""
+    out = np.zeros(occupied.shape + (2,), dtype=np.float32)
+    rows, cols = np.nonzero(occupied)
+    if rows.size == 0:
+        return out
+    # Each occupied cell's 3 x 3 neighbourhood, gathered from a copy padded by one free cell;
+    # the points are taken relative to the cell's own hit point (small numbers: exact moments).
+    padded_occupied = np.pad(occupied, 1)
+    padded_hits = np.pad(hits, ((1, 1), (1, 1), (0, 0)))
+    dr, dc = np.meshgrid([0, 1, 2], [0, 1, 2], indexing="ij")
+    r, c = rows[:, None] + dr.ravel(), cols[:, None] + dc.ravel()
+    weight = padded_occupied[r, c].astype(np.float64)  # (n, 9)
+    points = (padded_hits[r, c] - hits[rows, cols][:, None, :]) * weight[..., None]
+    n = weight.sum(axis=1)
+    mean = points.sum(axis=1) / n[:, None]
+    sxx = (points[..., 0] ** 2).sum(axis=1) / n - mean[:, 0] ** 2
+    sxy = (points[..., 0] * points[..., 1]).sum(axis=1) / n - mean[:, 0] * mean[:, 1]
+    syy = (points[..., 1] ** 2).sum(axis=1) / n - mean[:, 1] ** 2
+    # The 2 x 2 covariance's eigenvalues and its major axis, in closed form.
+    half_trace, root = (sxx + syy) / 2, np.sqrt(((sxx - syy) / 2) ** 2 + sxy**2)
+    major, minor = half_trace + root, half_trace - root
+    angle = 0.5 * np.arctan2(2 * sxy, sxx - syy)
+    straight = (n >= 3) & (major > min_straightness * np.maximum(minor, 0.0)) & (major > 0)
+    out[rows[straight], cols[straight], 0] = np.cos(angle[straight])
+    out[rows[straight], cols[straight], 1] = np.sin(angle[straight])
+    return out
+
+
+def scan_rays(angles, ranges, hit, max_rays: int = 64, min_incidence_rad: float = 0.0) -> np.ndarray:
     """Indices of at most max_rays hit rays spread evenly in angle over the scan's hit rays.
 
     The course's strips put their rays four times closer at their edges than on their axes, so
     every k-th ray would crowd straight ahead and the sides; instead each hit ray stands for the
     angle half-way to its neighbours, and the rays are picked at even steps of that measure.
     A ray counts as a hit where `hit` is set and its range is finite and positive.
+
+    With min_incidence_rad > 0, rays that meet their surface at a shallower angle are left out
+    (and so are rays at the edge of a surface): the surface's direction at a ray is that of the
+    line through the endpoints of its second neighbours on each side. A wall seen that edge-on
+    is mapped badly: the rays running along it free its face's cells, and its mapped face
+    recedes into the wall (house_2022 1.iii seed 1, a wall seen end-on from the north corridor,
+    a few centimetres, which pulled the pose 5 cm along the corridor in a second).
     """
     angles = np.asarray(angles, dtype=float)
     ranges = np.asarray(ranges, dtype=float)
     with np.errstate(invalid="ignore"):
         usable = np.asarray(hit).astype(bool) & np.isfinite(ranges) & (ranges > 0) & np.isfinite(angles)
+    order = np.argsort(angles, kind="stable")
+    if min_incidence_rad > 0:
+        usable &= _incidence_ok(angles, ranges, usable, order, min_incidence_rad)
     idx = np.flatnonzero(usable)
     if idx.size <= max_rays:
         return idx
-    order = np.argsort(angles, kind="stable")
     sorted_angles = angles[order]
     edges = np.concatenate([sorted_angles[:1], (sorted_angles[1:] + sorted_angles[:-1]) / 2, sorted_angles[-1:]])
     span = np.diff(edges)[np.argsort(order, kind="stable")]  # each ray's share of the angle, in ray order
@@ -205,6 +288,23 @@ def scan_rays(angles, ranges, hit, max_rays: int = 64) -> np.ndarray:
     targets = (np.arange(max_rays) + 0.5) * (cumulative[-1] / max_rays)
     picks = np.unique(np.minimum(np.searchsorted(cumulative, targets), idx.size - 1))
     return idx[picks]
+
+
+def _incidence_ok(angles, ranges, usable, order, min_incidence_rad: float, reach: int = 2) -> np.ndarray:
+    """Per ray: its neighbours `reach` rays away on both sides (in angle) are hits, and the line
+    through their endpoints meets the ray at min_incidence_rad or steeper."""
+    a, r, ok = angles[order], np.where(usable, ranges, 0.0)[order], usable[order]
+    points = np.column_stack([r * np.cos(a), r * np.sin(a)])
+    out = np.zeros(len(a), dtype=bool)
+    if len(a) > 2 * reach:
+        tangent = points[2 * reach:] - points[:-2 * reach]
+        ray = np.column_stack([np.cos(a[reach:-reach]), np.sin(a[reach:-reach])])
+        sine = np.abs(ray[:, 0] * tangent[:, 1] - ray[:, 1] * tangent[:, 0]) / np.maximum(
+            np.hypot(tangent[:, 0], tangent[:, 1]), 1e-12)
+        out[reach:-reach] = ok[2 * reach:] & ok[:-2 * reach] & (sine >= math.sin(min_incidence_rad))
+    result = np.zeros(len(a), dtype=bool)
+    result[order] = out
+    return result
 
 
 def scan_endpoints_base(angles, ranges, rays, sensor_offset_xy=HOKUYO_OFFSET_XY) -> np.ndarray:
@@ -232,16 +332,17 @@ def endpoints_log_likelihood(field: LikelihoodField, base_poses, endpoints_base,
 
 def scan_log_likelihood(field: LikelihoodField, base_poses, angles, ranges, hit, sensor_offset_xy=HOKUYO_OFFSET_XY,
                         max_rays: int = 64, effective_rays: float | None = DEFAULT_EFFECTIVE_RAYS,
-                        interpolation: str = "bilinear") -> np.ndarray:
+                        interpolation: str = "bilinear", min_incidence_rad: float = 0.0) -> np.ndarray:
     """The log-likelihood (N,) of one lidar scan at each of N candidate base poses (N, 3).
 
     The sum of the endpoint log-likelihoods (field.lookup) of at most max_rays hit rays, chosen
     once for all poses by `scan_rays` (evenly in angle), tempered: times effective_rays / k (k the
     rays used), i.e. the score of effective_rays independent rays; None: the plain sum (see the
     module). A scan without hits scores 0 everywhere. Rays with `hit` unset are left out: a
-    no-hit ray would only say that the free space in front of it is free.
+    no-hit ray would only say that the free space in front of it is free. min_incidence_rad:
+    see scan_rays.
     """
-    rays = scan_rays(angles, ranges, hit, max_rays)
+    rays = scan_rays(angles, ranges, hit, max_rays, min_incidence_rad)
     endpoints = scan_endpoints_base(angles, ranges, rays, sensor_offset_xy)
     return endpoints_log_likelihood(field, base_poses, endpoints, effective_rays, interpolation)
 
