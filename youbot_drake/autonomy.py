@@ -7,7 +7,6 @@ input ports are named exactly like the station's sensor outputs they read (`hoku
 `check_wiring` refuses any input the milestone does not allow (ground truth never is).
 """
 
-import dataclasses as dc
 import math
 
 from pydrake.systems.framework import DiagramBuilder
@@ -42,19 +41,15 @@ class WiringError(RuntimeError):
 
 
 def make_estimator(localization: str, period_s: float, seed: int = 0, num_beacons: int = 3,
-                   scan_matching: bool = False):
-    """GPS pass-through (1.i), or the particle filter on beacons, compass and odometry (1.ii, 1.iii)."""
+                   scan_matching: bool | None = None):
+    """GPS pass-through (1.i), or the particle filter on beacons, compass and odometry (1.ii,
+    1.iii). `scan_matching` (default: on for 1.iii): where no beacon is heard, the lidar
+    against the estimator's own map weighs the particles too (estimation/beacons.py has what
+    was measured)."""
     if localization == "gps":
         return GpsPoseEstimator(period_s)
-    # With short-range beacons half the house hears none, and the lidar against the map could
-    # carry the estimate there (`scan_matching`). It is off: weighing the particles by the map
-    # they draw fed their errors back (house_2022 1.iii, seeds 0, 2: pose error after
-    # localizing 1.8 -> 10 cm and 2.7 -> 8.6 cm, occupied precision 1.00 -> 0.59 and 0.78),
-    # though it kept seed 1 off the walls (7 collisions -> 0). Distances to where walls were
-    # seen in their cells (the field's "surface" lookup) removed a half-cell pull in a static
-    # room (3.7 -> 0.9 cm) but not the feedback (8-10 cm), nor did tempering the scan to 2
-    # effective rays instead of 8 (7-11 cm): not the weighting alone. Next: compare the scan's
-    # likelihood at the true and at the estimated pose along a run.
+    if scan_matching is None:
+        scan_matching = localization == "beacons-5m"
     scan_matching = ScanMatchingSettings() if scan_matching else None
     return BeaconPoseEstimator(period_s, max_range_m=BEACON_RANGE_M[localization], seed=seed, num_beacons=num_beacons,
                                scan_matching=scan_matching)
@@ -62,7 +57,7 @@ def make_estimator(localization: str, period_s: float, seed: int = 0, num_beacon
 
 def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = MapperSettings(),
                   explore: ExploreSettings = ExploreSettings(), center_xy=(0.0, 0.0), seed: int = 0,
-                  num_beacons: int = 3, scan_matching: bool = False, manipulation=None,
+                  num_beacons: int = 3, scan_matching: bool | None = None, manipulation=None,
                   num_camera_points: int = 32 * 32, initial_grid=None):
     """The robot's program for a localization mode; see LOCALIZATION_MILESTONE for the modes.
     With `manipulation` (True, or mission.manipulate.ManipulationSettings) it is the whole
@@ -73,8 +68,6 @@ def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = M
     builder = DiagramBuilder()
     estimator = builder.AddNamedSystem("estimator", make_estimator(localization, period_s, seed, num_beacons,
                                                                    scan_matching))
-    if scan_matching:  # the estimator reads where in their cells the walls were seen
-        mapper = dc.replace(mapper, grid=dc.replace(mapper.grid, track_hits=True))
     mapping = builder.AddNamedSystem("mapper", Mapper(period_s, center_xy, mapper, initial_grid=initial_grid))
     tools = None
     if manipulation:
@@ -90,7 +83,7 @@ def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = M
         builder.Connect(estimator.GetOutputPort(port), mapping.GetInputPort(port))
         builder.Connect(estimator.GetOutputPort(port), mission.GetInputPort(port))
     builder.Connect(mapping.GetOutputPort("grid"), mission.GetInputPort("grid"))
-    if estimator.HasInputPort("grid"):  # scan matching: the estimator reads the map it helps build
+    if estimator.HasInputPort("grid"):  # scan matching: the mapper's grid gives the estimator's map its frame
         builder.Connect(mapping.GetOutputPort("grid"), estimator.GetInputPort("grid"))
     exported = set()
     for system in (estimator, mapping, mission):

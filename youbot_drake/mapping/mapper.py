@@ -59,13 +59,13 @@ class Mapper(LeafSystem):
     def _update(self, context, state):
         start = time.perf_counter()
         pose = self._pose.Eval(context)
-        if not (np.all(np.isfinite(pose))
+        if (np.all(np.isfinite(pose))
                 and position_std(self._covariance.Eval(context)) <= self._settings.max_position_std_m):
-            return
-        grid = state.get_mutable_abstract_state(self._grid).get_value()
-        grid.update_scan(sensor_pose(pose), self._angles.Eval(context), self._ranges.Eval(context),
-                         self._hit.Eval(context) > 0.5, self._settings.max_range_m)
-        grid.clear_disc(pose[:2], self._settings.footprint_radius_m)
+            grid = state.get_mutable_abstract_state(self._grid).get_value()
+            grid.update_scan(sensor_pose(pose), self._angles.Eval(context), self._ranges.Eval(context),
+                             self._hit.Eval(context) > 0.5, self._settings.max_range_m)
+            grid.clear_disc(pose[:2], self._settings.footprint_radius_m)
+        # Every tick, drawn or not, so the run's tick times add up the same tick's stages.
         self.update_seconds.append(time.perf_counter() - start)
 
     def _calc_grid(self, context, output):

@@ -12,6 +12,7 @@ import dataclasses as dc
 
 import numpy as np
 
+from youbot_drake.mission.goto import GoToSettings, hold
 from youbot_drake.mission.localize import LocalizeSettings
 from youbot_drake.planning.follower import FollowerSettings, follow
 from youbot_drake.planning.grid_planner import Blacklist, ExplorationSettings, next_goal
@@ -22,6 +23,10 @@ def _planner_settings() -> ExplorationSettings:
     # 5 cm more than the chassis' circumscribed radius (0.345 m): the course's doorways and
     # corridors are 1.9-2 m wide and there is room around every table, so it costs no route.
     return ExplorationSettings(robot_radius_m=0.40)
+
+
+# Sliding out from too near a wall: slowly, as a docking move.
+ESCAPE = GoToSettings()
 
 
 @dc.dataclass
@@ -53,12 +58,20 @@ class Explorer:
         self.best_distance = np.inf
         self.progress_at = 0.0
         self.plans = 0
+        # Where a start too near a wall escapes to (the plan's entry cell), if it is.
+        self.escape_xy = None
 
     def step(self, grid, pose, t: float, s: ExploreSettings):
         """One control tick: (body twist, finished)."""
         if self.goal_cell is None or t - self.planned_at >= s.replan_period_s:
             if not self._plan(grid, pose, t, s):
                 return np.zeros(3), True
+        if self.escape_xy is not None:
+            # Too near a wall to turn on the spot (the chassis' corners sweep 0.345 m): slide
+            # straight out first, without turning.
+            if np.linalg.norm(self.escape_xy - np.asarray(pose[:2])) > 0.05:
+                return hold(np.asarray(pose, dtype=float), self.escape_xy, float(pose[2]), ESCAPE), False
+            self.escape_xy = None
         twist, arrived = follow(self.waypoints, pose, s.follower)
         distance = float(np.linalg.norm(self.goal_xy - np.asarray(pose[:2])))
         if distance < self.best_distance - s.stuck_progress_m:
@@ -82,6 +95,8 @@ class Explorer:
                                                    p.soft_cost_decay_m))
         waypoints = waypoints_to_world(cells, grid)
         waypoints[0] = pose[:2]  # start from where the robot is, not its cell's centre
+        plan = goal.plan
+        self.escape_xy = grid.cell_to_world(plan.entry_cell) if plan.entry_cell != plan.start_cell else None
         if self.goal_xy is None or np.linalg.norm(goal.xy - self.goal_xy) > 0.5:
             self.best_distance, self.progress_at = np.inf, t
         self.goal_cell, self.goal_xy, self.waypoints = goal.cell, goal.xy, waypoints
