@@ -147,8 +147,10 @@ def add_sensors(builder, plant, scene_graph, youbot, driver, scenario: Scenario)
         builder.ExportOutput(driver.GetOutputPort(port), f"ground_truth.{port}")
 
 
-def make_station(scenario: Scenario, meshcat=None):
-    """Builds the station Diagram (named "station") for a scenario; see the module's ports."""
+def make_station(scenario: Scenario, meshcat=None, meshcat_period_s: float | None = None):
+    """Builds the station Diagram (named "station") for a scenario; see the module's ports.
+    With a Meshcat, the scene is drawn every meshcat_period_s (default: the control period);
+    a recorded replay holds one frame per drawing."""
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
     youbot = add_world(plant, scenario)
@@ -194,7 +196,7 @@ def make_station(scenario: Scenario, meshcat=None):
 
     if meshcat is not None:
         MeshcatVisualizer.AddToBuilder(
-            builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration, prefix="scene", publish_period=scenario.control_period_s)
+            builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration, prefix="scene", publish_period=meshcat_period_s or scenario.control_period_s)
         )
     diagram = builder.Build()
     diagram.set_name("station")

@@ -328,13 +328,16 @@ class Manipulation:
         """The close look's estimate of where the object stands now (it may have been nudged).
         One view sees one side: its shape and height come from the table's model, and so
         does a cylinder's yaw; a box's yaw from the faces seen now. False if the object was
-        knocked over (lying, or lower than it stood): it is reported and given up."""
+        knocked over (lying, or lower than it stood) or not there: it is reported and given up."""
         old = self.objects[i]
         near = points_W[np.linalg.norm(points_W[:, :2] - old.center_xyz[:2], axis=1) < 0.06]
         found = cluster_objects(near, table_top_z_m=TABLE_HEIGHT_M, camera_xy=camera_xy) if len(near) else []
         if not found:
-            self._note(t, f"object {i}: the close look saw nothing; keeping the table model's estimate")
-            return True
+            # Nothing where the model has it: it was moved or knocked off, or it never was
+            # (a ghost of a badly merged view). Grasping there would close on air.
+            self._note(t, f"object {i}: the close look sees nothing where it should stand: giving it up")
+            self._give_up(i)
+            return False
         new = min(found, key=lambda o: np.linalg.norm(o.center_xyz[:2] - old.center_xyz[:2]))
         # Knocked over: now as low as a lying object (0.05 m) and lying, or well lower than it
         # stood. The close look's narrow view may cut off a tall object's top, so a lower

@@ -82,7 +82,7 @@ def points_on_table(points_W, table_xy, table_radius_m: float = 0.4, top_z_m: fl
 
 def cluster_objects(points_W, table_top_z_m: float = TABLE_HEIGHT_M, eps_m: float | None = None,
                     min_points: int = 3, min_height_m: float = 0.01,
-                    camera_xy=None, merge_m: float = 0.04) -> list[ObjectEstimate]:
+                    camera_xy=None, merge_m: float = 0.045) -> list[ObjectEstimate]:
     """The objects in the points, one per DBSCAN cluster, sorted by their centres' x then y.
 
     Points less than min_height_m above table_top_z_m (the table top) are dropped first.
@@ -90,10 +90,11 @@ def cluster_objects(points_W, table_top_z_m: float = TABLE_HEIGHT_M, eps_m: floa
     their nearest neighbour, within [0.01, 0.06] m (objects on the easy table stand 0.15 m or
     more apart). min_points: DBSCAN's core size (the point itself included); smaller clusters are
     noise. camera_xy: where the camera stood, world x, y, for one view (see the module).
-    merge_m: clusters whose centroids (x, y) are closer than this are one object: views from
-    several poses, each a few mm off, can split one object's faces into two clusters (seen
-    in a 1.ii mission: a ghost 24 mm from the box it belonged to). No two objects stand that
-    close on the easy table; set 0 to keep every cluster (the packed table).
+    merge_m: clusters whose estimated centres (x, y) are closer than this are one object
+    (two upright objects 0.05 m wide cannot stand closer): views from several poses, each a
+    few mm off, can split one object's faces into two clusters (seen in 1.ii missions: a
+    ghost 24-28 mm from the box it belonged to). Set 0 to keep every cluster (the packed
+    table).
     """
     points = finite_points(points_W)
     points = points[points[:, 2] >= table_top_z_m + min_height_m]
@@ -101,24 +102,23 @@ def cluster_objects(points_W, table_top_z_m: float = TABLE_HEIGHT_M, eps_m: floa
         return []
     if eps_m is None:
         eps_m = auto_eps_m(points)
-    labels = _merge_close(points, DBSCAN(eps=eps_m, min_samples=min_points).fit_predict(points), merge_m)
-    objects = [estimate_object(points[labels == k], table_top_z_m, camera_xy)
-               for k in np.unique(labels[labels >= 0])]
+    labels = DBSCAN(eps=eps_m, min_samples=min_points).fit_predict(points)
+    while True:  # merge until no two estimates stand closer than merge_m
+        ids = np.unique(labels[labels >= 0])
+        objects = [estimate_object(points[labels == k], table_top_z_m, camera_xy) for k in ids]
+        merged = _merge_close(np.array([o.center_xyz[:2] for o in objects]).reshape(-1, 2), merge_m)
+        if merged.max(initial=-1) + 1 == len(ids):
+            break
+        labels = np.where(labels >= 0, merged[np.searchsorted(ids, labels)], -1)
     return sorted(objects, key=lambda o: (round(o.center_xyz[0], 3), round(o.center_xyz[1], 3)))
 
 
-def _merge_close(points: np.ndarray, labels: np.ndarray, merge_m: float) -> np.ndarray:
-    """Labels with clusters whose xy centroids lie within merge_m of each other joined."""
-    ids = [k for k in range(labels.max() + 1)]
-    if merge_m <= 0 or len(ids) < 2:
-        return labels
-    centroids = np.array([points[labels == k, :2].mean(axis=0) for k in ids])
-    close = np.linalg.norm(centroids[:, None] - centroids[None], axis=2) < merge_m
-    _, group = connected_components(close, directed=False)
-    merged = labels.copy()
-    for k in ids:
-        merged[labels == k] = group[k]
-    return merged
+def _merge_close(centres_xy: np.ndarray, merge_m: float) -> np.ndarray:
+    """A group number per centre: centres closer than merge_m (transitively) share one."""
+    if merge_m <= 0 or len(centres_xy) < 2:
+        return np.arange(len(centres_xy))
+    close = np.linalg.norm(centres_xy[:, None] - centres_xy[None], axis=2) < merge_m
+    return connected_components(close, directed=False)[1]
 
 
 def auto_eps_m(points: np.ndarray, factor: float = 3.0, low_m: float = 0.01,

@@ -36,6 +36,9 @@ from youbot_drake.simulation import StationSimulation
 from youbot_drake.station import make_station
 
 
+MISSION_FRAME_S = 0.1
+
+
 @dc.dataclass
 class ExploreOptions:
     localization: str = "gps"
@@ -88,7 +91,9 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
     truth = true_map(scenario) if start is None else true_map(scenario, start.center_xy, start.settings.size_m,
                                                              start.resolution_m)
     builder = DiagramBuilder()
-    station = builder.AddSystem(make_station(scenario, options.meshcat))
+    # A whole mission's replay at 20 frames a second would weigh about 50 MB: 10 are plenty.
+    station = builder.AddSystem(make_station(scenario, options.meshcat,
+                                             meshcat_period_s=MISSION_FRAME_S if options.manipulate else None))
     camera = scenario.sensors.camera
     autonomy = builder.AddSystem(make_autonomy(options.localization, scenario.control_period_s, seed=options.seed,
                                                 num_beacons=len(scenario.house.beacons),
