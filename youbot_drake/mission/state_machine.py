@@ -54,8 +54,9 @@ class Mission:
         self.drive = np.zeros(3)
         self.history = [(0.0, INITIAL_PHASE)]
         self.manipulate = manipulate
-        self.manipulation = Manipulation()
-        self.commands = Commands()
+        # Only the whole mission carries these: Drake deep-copies this state every tick.
+        self.manipulation = Manipulation() if manipulate else None
+        self.commands = Commands() if manipulate else None
 
     @property
     def finished(self) -> bool:
