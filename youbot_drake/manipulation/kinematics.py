@@ -104,11 +104,15 @@ class YoubotKinematics:
         X_BC = self._camera_frame.CalcPose(self.context, self.base_frame)
         return X_BC @ RigidTransform(R_OPTICAL_SENSOR, np.zeros(3))
 
+    def camera_in_world(self, camera_yaw_rad: float, pose_xyyaw) -> RigidTransform:
+        """X_WS: the camera's sensor frame in the world for the casing's yaw and a base pose."""
+        return world_from_base(pose_xyyaw) @ self.camera_in_base(camera_yaw_rad)
+
     def camera_points_in_world(self, points_S, camera_yaw_rad: float, pose_xyyaw) -> np.ndarray:
         """The camera's `points` output (flat 3 N or 3 x N, sensor frame) in the world (3 x N)
         for the casing's yaw and an estimated base pose (x, y, yaw); NaN (no return) stays NaN."""
         p_S = np.asarray(points_S, dtype=float).reshape(3, -1)
-        X_WS = world_from_base(pose_xyyaw) @ self.camera_in_base(camera_yaw_rad)
+        X_WS = self.camera_in_world(camera_yaw_rad, pose_xyyaw)
         return X_WS.rotation().matrix() @ p_S + X_WS.translation()[:, None]
 
     # ------------------------------------------------------------------ inverse kinematics

@@ -14,7 +14,7 @@ import numpy as np
 
 from youbot_drake.planar import wrap_angle
 from youbot_drake.planning.follower import FollowerSettings, follow
-from youbot_drake.planning.grid_planner import cost_to_go
+from youbot_drake.planning.grid_planner import cost_to_go, nearest_passable
 from youbot_drake.planning.smoothing import roomy_cells, smooth_path, waypoints_to_world
 
 # The chassis (YOUBOT.md): 0.58 x 0.38 m.
@@ -114,28 +114,17 @@ def route(grid, start_xy, goal_xy, s: GoToSettings):
     costmap = grid.costmap(s.robot_radius_m)
     plan = cost_to_go(costmap, grid.world_to_cell(start_xy), grid.resolution_m)
     goal = grid.world_to_cell(goal_xy)
-    if not plan.reachable(goal):
-        goal = _nearest_reachable(plan.costs, goal, s.staging_search_m / grid.resolution_m)
+    reachable = plan.reachable(goal)
+    if not reachable:
+        goal = nearest_passable(np.isfinite(plan.costs), goal, s.staging_search_m / grid.resolution_m)
         if goal is None:
             return None
     cells = smooth_path(plan.path_to(goal), roomy_cells(costmap, s.smoothing_margin_m))
     waypoints = waypoints_to_world(cells, grid)
     waypoints[0] = start_xy
-    waypoints[-1] = goal_xy if plan.reachable(grid.world_to_cell(goal_xy)) else waypoints[-1]
+    if reachable:
+        waypoints[-1] = goal_xy
     return waypoints
-
-
-def _nearest_reachable(costs, cell, radius_cells: float):
-    r, c = (int(v) for v in cell)
-    k = int(math.ceil(radius_cells))
-    r0, c0 = max(r - k, 0), max(c - k, 0)
-    window = np.isfinite(costs[r0:r + k + 1, c0:c + k + 1])
-    candidates = np.argwhere(window) + (r0, c0)
-    if len(candidates) == 0:
-        return None
-    d2 = np.sum((candidates - (r, c)) ** 2, axis=1)
-    best = int(np.argmin(d2))
-    return tuple(candidates[best]) if d2[best] <= radius_cells**2 else None
 
 
 def footprint_clearance_m(grid, pose, max_m: float = 0.5) -> float:

@@ -53,9 +53,9 @@ class Look:
         return self.index >= len(self.shots)
 
     def step(self, t: float, camera: CameraCommand, camera_yaw_measured: float, capture_count: float, points_S,
-             base_to_world, kinematics, s: LookSettings = LookSettings()) -> bool:
-        """One tick: steer the camera (mutates `camera`), capture, collect. `base_to_world` is the
-        estimated base pose (RigidTransform); `kinematics.camera_in_base(yaw)` the camera's."""
+             pose, kinematics, s: LookSettings = LookSettings()) -> bool:
+        """One tick: steer the camera (mutates `camera`), capture, collect. `pose` is the
+        estimated base pose (x, y, yaw); `kinematics.camera_in_world(yaw, pose)` the camera's."""
         if self.done:
             return True
         shot = self.shots[self.index]
@@ -71,7 +71,7 @@ class Look:
         if capture_count != self.requested_count:
             points = np.asarray(points_S, dtype=float).reshape(3, -1).T
             points = points[np.all(np.isfinite(points), axis=1)]
-            X_WS = base_to_world @ kinematics.camera_in_base(camera_yaw_measured)
+            X_WS = kinematics.camera_in_world(camera_yaw_measured, pose)
             self.points_W = np.vstack([self.points_W, X_WS.multiply(points.T).T])
             self.camera_xy = X_WS.translation()[:2].copy()
             self._next(t)

@@ -27,7 +27,6 @@ import dataclasses as dc
 import math
 
 import numpy as np
-from pydrake.math import RigidTransform
 
 from youbot_drake import youbot_model as ym
 from youbot_drake.manipulation import grasping
@@ -137,7 +136,6 @@ class Manipulation:
         self._views = []          # view poses still to visit in model_table
         self._place = None        # (spot xy, approach yaw) of the object in hand
         self._spots = None        # the target table's place plan (place_plan), made at the first carry
-        self._held_width_m = None
         self._plan = None         # the pick or place plan being played
         self._undock_xy = None    # where to back out to from the pose the base is docked at
         self._arm_background = None  # an arm motion played while the base drives (ArmPlay)
@@ -147,18 +145,15 @@ class Manipulation:
     def _note(self, t, message):
         self.log.append((float(t), message))
 
-    def _world_from_base(self, tools, pose) -> RigidTransform:
-        return tools.kinematics.world_from_base(pose)
-
     def _look_step(self, t, r, commands, tools) -> bool:
         return self._step.step(t, commands.camera, r.camera_yaw, r.capture_count, r.camera_points,
-                               self._world_from_base(tools, r.pose), tools.kinematics, tools.settings.look)
+                               r.pose, tools.kinematics, tools.settings.look)
 
-    def _drive(self, t, r, tools, commands=None):
+    def _drive(self, t, r, tools, commands):
         """Steps the current GoTo: (twist, status); and the background arm motion, if any
         (the GoTo does not arrive before that motion is over)."""
         twist, status = self._step.step(r.grid, r.pose, t, tools.settings.goto)
-        if self._arm_background is not None and commands is not None:
+        if self._arm_background is not None:
             if self._arm_background.step(t, commands):
                 self._arm_background = None
             elif status == "arrived":
@@ -213,7 +208,7 @@ class Manipulation:
                 return np.zeros(3), None
             self._step = self._go(_facing(views[index][0], self.tables[index].center_xy))
         if isinstance(self._step, GoTo):
-            twist, status = self._drive(t, r, tools)
+            twist, status = self._drive(t, r, tools, commands)
             if status is None:
                 return twist, None
             if status == "unreachable":
@@ -260,7 +255,7 @@ class Manipulation:
                 return np.zeros(3), ("objects_found" if self.target is not None else "modelled")
             self._step = self._go(self._views.pop(0))
         if isinstance(self._step, GoTo):
-            twist, status = self._drive(t, r, tools)
+            twist, status = self._drive(t, r, tools, commands)
             if status is None:
                 return twist, None
             if status == "unreachable":
@@ -280,7 +275,7 @@ class Manipulation:
         if self._step is None:
             if self._arm_background is None:
                 commands.arm, commands.gripper_m = np.array(ym.REST_POSE_RAD), ym.GRIPPER_OPEN_M
-            choice = self._choose_object(r, tools)
+            choice = self._choose_object(t, r, tools)
             if choice is None:
                 if self._arm_background is not None and not self._arm_background.step(t, commands):
                     return np.zeros(3), None  # the arm's last motion first
@@ -303,7 +298,7 @@ class Manipulation:
         self._step = None
         return np.zeros(3), ("at_object" if standing else None)
 
-    def _choose_object(self, r, tools):
+    def _choose_object(self, t, r, tools):
         """The nearest object not given up that has a clear base pose: (index, base pose)."""
         s = tools.settings
         table = self.tables[self.source]
@@ -317,7 +312,7 @@ class Manipulation:
                                  grasp_approaches(obj, table.center_xy), s)
             if docked is not None:
                 return i, docked
-            self._note(0.0, f"object {i}: no clear base pose beside the table")
+            self._note(t, f"object {i}: no clear base pose beside the table")
             self._give_up(i)
         return None
 
@@ -373,7 +368,7 @@ class Manipulation:
                 self._note(t, f"object {self._object}: no arm motion reaches it ({e})")
                 self._step = None
                 return np.zeros(3), "missed"
-            self._todo = ["reach", "close", "check", "lift"]
+            self._todo = ["reach", "close"]
             self._step = ArmPlay([self._plan.to_pre_grasp, self._plan.approach], t)
         stage = self._todo[0]
         if stage == "reach":
@@ -382,13 +377,10 @@ class Manipulation:
                 commands.gripper_m = ym.GRIPPER_CLOSED_M
                 self._step = Wait(t + s.close_s)
             return np.zeros(3), None
-        if stage == "close":
+        if stage == "close":  # then the check, from the fingers' opening
             commands.gripper_m = ym.GRIPPER_CLOSED_M
-            if self._step.step(t):
-                self._todo.pop(0)
-            else:
+            if not self._step.step(t):
                 return np.zeros(3), None
-        if stage in ("close", "check"):
             verdict = grasping.grasp_check(r.gripper_opening, min(obj.footprint_m))
             self._note(t, f"object {self._object}: fingers at {r.gripper_opening * 1e3:.1f} mm: {verdict}")
             if verdict != "held":
@@ -396,7 +388,6 @@ class Manipulation:
                 self._step = ArmPlay([self._plan.retreat], t)
                 commands.gripper_m = ym.GRIPPER_OPEN_M
                 return np.zeros(3), None
-            self._held_width_m = float(r.gripper_opening)
             self._todo = ["lift"]
             self._step = ArmPlay([self._plan.lift, self._plan.to_carry], t)
             return np.zeros(3), None
@@ -434,7 +425,7 @@ class Manipulation:
             spot, yaw, base, staging = self._spots[self.placed]
             self._place = (spot, yaw)
             self._step = self._go(base, staging)
-        twist, status = self._drive(t, r, tools)
+        twist, status = self._drive(t, r, tools, commands)
         if status == "arrived":
             self._step = None
             return np.zeros(3), "at_place"

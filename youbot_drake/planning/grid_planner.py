@@ -92,7 +92,7 @@ def cost_to_go(costmap: np.ndarray, start_cell, resolution_m: float, max_escape_
     passable = np.isfinite(costmap) & (costmap >= 0)
     entry, lead_in = start, 0.0
     if not passable[start]:
-        entry = _nearest_passable(passable, start, max_escape_m / resolution_m)
+        entry = nearest_passable(passable, start, max_escape_m / resolution_m)
         if entry is None:
             costs = np.full(costmap.shape, np.inf)
             costs[start] = 0.0
@@ -110,7 +110,8 @@ def cost_to_go(costmap: np.ndarray, start_cell, resolution_m: float, max_escape_
     return Plan(costs, start, entry, mcp, (r0, c0))
 
 
-def _nearest_passable(passable: np.ndarray, cell, radius_cells: float):
+def nearest_passable(passable: np.ndarray, cell, radius_cells: float):
+    """The True cell of `passable` nearest `cell` within radius_cells (row, col), or None."""
     k = int(math.floor(radius_cells))
     r0, c0 = max(cell[0] - k, 0), max(cell[1] - k, 0)
     window = passable[r0:cell[0] + k + 1, c0:cell[1] + k + 1]

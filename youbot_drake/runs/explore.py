@@ -190,8 +190,7 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
     }
     if options.manipulate:
         metrics |= _manipulation_metrics(mission, sim, scenario, objects_start)
-    _write_outputs(out, metrics, g, truth, scenario, true_path, estimated, replay,
-                   mission.manipulation if options.manipulate else None)
+    _write_outputs(out, metrics, g, truth, scenario, true_path, estimated, replay, mission.manipulation)
     return metrics
 
 
