@@ -8,10 +8,9 @@ out/bench/exploration_<localization>.json.
 """
 
 import argparse
-import statistics
 from pathlib import Path
 
-from benchmarks.report import write_report
+from benchmarks.report import report_runs
 from youbot_drake.runs.explore import ExploreOptions, run_exploration
 from youbot_drake.scenario import load_scenario
 
@@ -59,17 +58,8 @@ def main(argv=None):
             metrics["pose_vs_trilateration"] = metrics["pose_rmse_m"] / tri if tri == tri and tri > 0 else float("nan")
             metrics.setdefault("trilateration_rmse_m", float("nan"))
             runs.append(metrics)
-    print(f"\nexploration with {args.localization} (targets: "
-          + ", ".join(f"{m} {t}" for m, _, t in TARGETS.get(args.localization, [])) + ")")
-    print("scenario        seed " + " ".join(f"{c[:12]:>12s}" for c in COLUMNS))
-    for m in runs:
-        cells = [f"{m[c]!s:>12s}" if isinstance(m[c], bool) else f"{m[c]:12.3f}" for c in COLUMNS]
-        print(f"{m['scenario']:15s} {m['seed']:4d} " + " ".join(cells))
-    misses = [(m["scenario"], m["seed"], metric) for m in runs for metric, ok, _ in TARGETS.get(args.localization, [])
-              if not ok(m[metric])]
-    print("all targets met" if not misses else "missed: " + "; ".join(f"{s} seed {d}: {k}" for s, d, k in misses))
-    summary = {c: statistics.median(float(m[c]) for m in runs) for c in COLUMNS}
-    write_report(out, f"exploration_{args.localization}", {"runs": runs, "median": summary, "missed": misses})
+    report_runs(out, f"exploration_{args.localization}", f"exploration with {args.localization}", runs,
+                TARGETS.get(args.localization, []), COLUMNS)
 
 
 if __name__ == "__main__":

@@ -9,10 +9,9 @@ issue's targets; the report goes to out/bench/mission.json.
 """
 
 import argparse
-import statistics
 from pathlib import Path
 
-from benchmarks.report import write_report
+from benchmarks.report import report_runs
 from youbot_drake.runs.explore import ExploreOptions, run_exploration
 from youbot_drake.scenario import load_scenario
 
@@ -46,15 +45,7 @@ def main(argv=None):
                 print(f"  placed {m['objects_placed']} of {m['objects_total']}, dropped {m['objects_dropped']}, "
                       f"{m['sim_time_s']:.0f} s simulated, {m['realtime_factor']:.1f}x real time", flush=True)
                 runs.append(m)
-    print("\nthe whole mission (targets: " + ", ".join(f"{k} {t}" for k, _, t in TARGETS) + ")")
-    print("scenario        localization seed " + " ".join(f"{c[:12]:>12s}" for c in COLUMNS))
-    for m in runs:
-        cells = [f"{float(m[c]):12.3f}" for c in COLUMNS]
-        print(f"{m['scenario']:15s} {m['localization']:12s} {m['seed']:4d} " + " ".join(cells))
-    misses = [(m["scenario"], m["localization"], m["seed"], k) for m in runs for k, ok, _ in TARGETS if not ok(m[k])]
-    print("all targets met" if not misses else "missed: " + "; ".join(f"{s} {l} seed {d}: {k}" for s, l, d, k in misses))
-    summary = {c: statistics.median(float(m[c]) for m in runs) for c in COLUMNS}
-    write_report(out, "mission", {"runs": runs, "median": summary, "missed": misses})
+    report_runs(out, "mission", "the whole mission", runs, TARGETS, COLUMNS, keys=("scenario", "localization", "seed"))
 
 
 if __name__ == "__main__":
