@@ -12,7 +12,7 @@ from pathlib import Path
 
 from benchmarks.report import report_runs
 from youbot_drake.runs.explore import ExploreOptions, run_exploration
-from youbot_drake.scenario import load_scenario
+from youbot_drake.station.scenario import load_scenario
 
 TARGETS = {  # (metric, test, target): the navigation issue's, for 1.i with GPS
     "gps": [("finished", lambda v: v is True, "true"), ("coverage", lambda v: v >= 0.99, ">= 0.99"),

@@ -24,10 +24,10 @@ from pydrake.systems.analysis import Simulator
 
 from benchmarks.report import write_report
 from youbot_drake import ticks
-from youbot_drake.estimation.beacons import BeaconPoseEstimator
-from youbot_drake.estimation.particle_filter import ParticleFilter, ParticleFilterSettings, relative_pose
-from youbot_drake.sensors.beacons import beacon_ranges
-from youbot_drake.sensors.odometry import compose_planar, twist_displacement
+from youbot_drake.autonomy.estimation.beacons import BeaconPoseEstimator
+from youbot_drake.autonomy.estimation.particle_filter import ParticleFilter, ParticleFilterSettings, relative_pose
+from youbot_drake.station.sensors.beacons import beacon_ranges
+from youbot_drake.station.sensors.odometry import compose_planar, twist_displacement
 
 BEACONS = np.array([[0.0, -7.3, 0.05], [7.3, 0.0, 0.05], [-7.3, 5.0, 0.05]])  # house_2022
 BASE_Z = 0.096

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from benchmarks.report import report_runs
 from youbot_drake.runs.explore import ExploreOptions, run_exploration
-from youbot_drake.scenario import load_scenario
+from youbot_drake.station.scenario import load_scenario
 
 TARGETS = [  # (metric, test, target): the manipulation issue's
     ("objects_placed", lambda v: v == 5, "5 of 5"), ("objects_dropped", lambda v: v == 0, "0"),

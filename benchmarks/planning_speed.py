@@ -23,10 +23,10 @@ import time
 import numpy as np
 from scipy import ndimage
 
-from youbot_drake.mapping.occupancy_grid import GridSettings, OccupancyGrid
-from youbot_drake.planning.frontiers import frontier_mask, frontier_regions
-from youbot_drake.planning.grid_planner import ExplorationSettings, choose_frontier, cost_to_go, next_goal
-from youbot_drake.planning.smoothing import smooth_path
+from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
+from youbot_drake.autonomy.planning.frontiers import frontier_mask, frontier_regions
+from youbot_drake.autonomy.planning.grid_planner import ExplorationSettings, choose_frontier, cost_to_go, next_goal
+from youbot_drake.autonomy.planning.smoothing import smooth_path
 
 from benchmarks.report import write_report
 

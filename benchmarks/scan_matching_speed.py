@@ -27,10 +27,10 @@ import numpy as np
 
 from benchmarks.planning_speed import RANGE_M, cast, house_map, lidar_angles, route_poses
 from benchmarks.report import write_report
-from youbot_drake.estimation.beacons import ScanMatchingSettings
-from youbot_drake.estimation.scan_matching import LikelihoodField, match_scan, scan_log_likelihood
-from youbot_drake.mapping.mapper import sensor_pose
-from youbot_drake.mapping.occupancy_grid import GridSettings, OccupancyGrid
+from youbot_drake.autonomy.estimation.beacons import ScanMatchingSettings
+from youbot_drake.autonomy.estimation.scan_matching import LikelihoodField, match_scan, scan_log_likelihood
+from youbot_drake.autonomy.mapping.mapper import sensor_pose
+from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
 
 
 def median_ms(fn, repeats: int) -> float:

@@ -22,11 +22,11 @@ from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
 from youbot_drake import youbot_model as ym
-from youbot_drake.scenario import load_scenario
-from youbot_drake.sensors.camera import CameraSettings, add_camera
-from youbot_drake.sensors.lidar import LidarSettings, add_lidar
-from youbot_drake.sensors.rendering import SensorRenderer
-from youbot_drake.station import add_world, set_start_pose
+from youbot_drake.station.scenario import load_scenario
+from youbot_drake.station.sensors.camera import CameraSettings, add_camera
+from youbot_drake.station.sensors.lidar import LidarSettings, add_lidar
+from youbot_drake.station.sensors.rendering import SensorRenderer
+from youbot_drake.station.station import add_world, set_start_pose
 
 from benchmarks.report import write_report
 

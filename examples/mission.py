@@ -13,7 +13,7 @@ import argparse
 from pathlib import Path
 
 from youbot_drake.runs.explore import ExploreOptions, run_exploration
-from youbot_drake.scenario import load_scenario
+from youbot_drake.station.scenario import load_scenario
 from youbot_drake.visualization import make_meshcat
 
 

@@ -3,7 +3,7 @@
 import pytest
 from pydrake.systems.framework import DiagramBuilder
 
-from youbot_drake.autonomy import (
+from youbot_drake.autonomy.diagram import (
     ALLOWED_SENSORS,
     LOCALIZATION_MILESTONE,
     WiringError,
@@ -11,8 +11,8 @@ from youbot_drake.autonomy import (
     connect_autonomy,
     make_autonomy,
 )
-from youbot_drake.scenario import load_scenario
-from youbot_drake.station import make_station
+from youbot_drake.station.scenario import load_scenario
+from youbot_drake.station.station import make_station
 
 
 def inputs_of(system):

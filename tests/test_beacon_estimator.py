@@ -6,11 +6,11 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from youbot_drake import ticks
-from youbot_drake.estimation.beacons import BeaconPoseEstimator
-from youbot_drake.estimation.particle_filter import ParticleFilterSettings
-from youbot_drake.estimation.trilateration import trilaterate
-from youbot_drake.sensors.beacons import beacon_ranges
-from youbot_drake.sensors.odometry import compose_planar
+from youbot_drake.autonomy.estimation.beacons import BeaconPoseEstimator
+from youbot_drake.autonomy.estimation.particle_filter import ParticleFilterSettings
+from youbot_drake.autonomy.estimation.trilateration import trilaterate
+from youbot_drake.station.sensors.beacons import beacon_ranges
+from youbot_drake.station.sensors.odometry import compose_planar
 
 BEACONS = np.array([[0.0, -7.3, 0.05], [7.3, 0.0, 0.05], [-7.3, 5.0, 0.05]])  # house_2022
 BASE_Z = 0.096
@@ -137,9 +137,9 @@ def test_an_update_does_not_touch_an_earlier_context():
 
 
 def test_with_scan_matching_the_lidar_holds_the_pose_where_no_beacon_is_heard():
-    from youbot_drake.estimation.beacons import ScanMatchingSettings
-    from youbot_drake.mapping.mapper import sensor_pose
-    from youbot_drake.mapping.occupancy_grid import GridSettings, OccupancyGrid
+    from youbot_drake.autonomy.estimation.beacons import ScanMatchingSettings
+    from youbot_drake.autonomy.mapping.mapper import sensor_pose
+    from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
 
     beacons = np.array([[0.0, -1.9, 0.05], [1.9, 0.0, 0.05], [-1.9, 1.5, 0.05]])
     pose = np.array([0.3, -0.2, 0.4])

@@ -18,9 +18,9 @@ from pydrake.systems.framework import DiagramBuilder
 
 from youbot_drake import ticks
 from youbot_drake import youbot_model as ym
-from youbot_drake.scenario import parse_scenario
-from youbot_drake.sensors.camera import CameraSettings, RgbdCamera, add_camera
-from youbot_drake.station import add_world, set_start_pose
+from youbot_drake.station.scenario import parse_scenario
+from youbot_drake.station.sensors.camera import CameraSettings, RgbdCamera, add_camera
+from youbot_drake.station.station import add_world, set_start_pose
 
 BASE_XY, BASE_YAW_DEG = (-1.5, 0.0), 0.0
 # The casing (YOUBOT.md): 0.25 m forward of the base centre, optical axis 0.226 m above the floor.

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from youbot_drake.scenario import load_scenario
+from youbot_drake.station.scenario import load_scenario
 
 
 def youbot_drake(*args, cwd=None):

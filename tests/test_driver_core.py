@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from youbot_drake.driver import BaseLimits, body_twist, next_wheel_speeds, wheel_speeds
+from youbot_drake.station.driver import BaseLimits, body_twist, next_wheel_speeds, wheel_speeds
 
 LIMITS = BaseLimits()
 

@@ -7,7 +7,7 @@ import sys
 import pytest
 
 from youbot_drake.runs.explore import ExploreOptions, run_exploration
-from youbot_drake.scenario import load_scenario
+from youbot_drake.station.scenario import load_scenario
 
 
 @pytest.fixture(scope="module")

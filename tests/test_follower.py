@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from youbot_drake.driver import body_twist, next_wheel_speeds
-from youbot_drake.planning.follower import FollowerSettings, follow
+from youbot_drake.station.driver import body_twist, next_wheel_speeds
+from youbot_drake.autonomy.planning.follower import FollowerSettings, follow
 
 
 def drive(path, pose, steps=1500, dt=0.05):

@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from youbot_drake.mapping.occupancy_grid import GridSettings, OccupancyGrid
-from youbot_drake.planning.frontiers import frontier_mask, frontier_regions
+from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
+from youbot_drake.autonomy.planning.frontiers import frontier_mask, frontier_regions
 
 
 def grid_from_picture(picture: str) -> OccupancyGrid:

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from youbot_drake.mapping.occupancy_grid import GridSettings, OccupancyGrid
-from youbot_drake.mission.goto import GoTo, GoToSettings, footprint_clearance_m
-from youbot_drake.mission.look import sweep
+from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
+from youbot_drake.autonomy.mission.goto import GoTo, GoToSettings, footprint_clearance_m
+from youbot_drake.autonomy.mission.look import sweep
 from youbot_drake.planar import wrap_angle
 
 TABLE_XY = np.array([1.0, 0.0])

@@ -8,8 +8,8 @@ import pytest
 
 from youbot_drake import scripted
 from youbot_drake import youbot_model as ym
-from youbot_drake.scenario import load_scenario
-from youbot_drake.station import make_station
+from youbot_drake.station.scenario import load_scenario
+from youbot_drake.station.station import make_station
 
 TABLE1 = np.array([-3.0, -6.0])
 

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from youbot_drake.mapping.occupancy_grid import GridSettings, OccupancyGrid
-from youbot_drake.planning.frontiers import Frontier, frontier_mask
-from youbot_drake.planning.grid_planner import (
+from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
+from youbot_drake.autonomy.planning.frontiers import Frontier, frontier_mask
+from youbot_drake.autonomy.planning.grid_planner import (
     Blacklist,
     ExplorationSettings,
     choose_frontier,

@@ -18,10 +18,10 @@ from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
 from youbot_drake import youbot_model as ym
-from youbot_drake.scenario import parse_scenario
-from youbot_drake.sensors.lidar import HokuyoLidar, LidarSettings, add_lidar
-from youbot_drake.sensors.rendering import SensorRenderer
-from youbot_drake.station import add_world, set_start_pose
+from youbot_drake.station.scenario import parse_scenario
+from youbot_drake.station.sensors.lidar import HokuyoLidar, LidarSettings, add_lidar
+from youbot_drake.station.sensors.rendering import SensorRenderer
+from youbot_drake.station.station import add_world, set_start_pose
 
 BASE_XY, BASE_YAW_DEG = (-1.2, -0.4), 15.0
 TABLE_XY, TABLE_RADIUS = (-0.5, 1.8), 0.4

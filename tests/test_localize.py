@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 
-from youbot_drake.mission.localize import LocalizeSettings, is_localized, position_std, wander
+from youbot_drake.autonomy.mission.localize import LocalizeSettings, is_localized, position_std, wander
 
 ANGLES = np.linspace(-2 * math.pi / 3, 2 * math.pi / 3, 512)
 

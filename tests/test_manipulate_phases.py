@@ -4,10 +4,10 @@ import math
 
 import numpy as np
 
-from youbot_drake.mapping.occupancy_grid import GridSettings, OccupancyGrid
-from youbot_drake.mission.goto import footprint_clearance_m
-from youbot_drake.mission.manipulate import ManipulationSettings, docked_pose, grasp_approaches, place_plan
-from youbot_drake.perception.objects import ObjectEstimate
+from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
+from youbot_drake.autonomy.mission.goto import footprint_clearance_m
+from youbot_drake.autonomy.mission.manipulate import ManipulationSettings, docked_pose, grasp_approaches, place_plan
+from youbot_drake.autonomy.perception.objects import ObjectEstimate
 
 S = ManipulationSettings()
 

@@ -15,11 +15,11 @@ from pydrake.systems.framework import DiagramBuilder
 
 from youbot_drake import scripted
 from youbot_drake import youbot_model as ym
-from youbot_drake.manipulation import grasping as g
-from youbot_drake.manipulation.kinematics import IkFailure, YoubotKinematics, world_from_base
-from youbot_drake.scenario import load_scenario
-from youbot_drake.simulation import StationSimulation
-from youbot_drake.station import make_station
+from youbot_drake.autonomy.manipulation import grasping as g
+from youbot_drake.autonomy.manipulation.kinematics import IkFailure, YoubotKinematics, world_from_base
+from youbot_drake.station.scenario import load_scenario
+from youbot_drake.station.simulation import StationSimulation
+from youbot_drake.station.station import make_station
 
 TABLE_TOP_Z = 0.185
 TABLE1 = np.array([-3.0, -6.0])

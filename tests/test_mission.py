@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 
 from youbot_drake.evaluation.true_map import true_map
-from youbot_drake.mapping.occupancy_grid import GridSettings, OccupancyGrid
-from youbot_drake.mission.manipulate import ManipulationSettings
+from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
+from youbot_drake.autonomy.mission.manipulate import ManipulationSettings
 from youbot_drake.runs.explore import ExploreOptions, run_exploration
-from youbot_drake.scenario import load_scenario
+from youbot_drake.station.scenario import load_scenario
 
 MAP = Path(__file__).parent / "data" / "house_2022_gps" / "map"
 

@@ -14,15 +14,15 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from youbot_drake.perception.objects import (
+from youbot_drake.autonomy.perception.objects import (
     ObjectEstimate,
     classify_table,
     cluster_objects,
     min_area_rectangle,
     points_on_table,
 )
-from youbot_drake.perception.tables import TABLE_HEIGHT_M
-from youbot_drake.scenario import load_scenario
+from youbot_drake.autonomy.perception.tables import TABLE_HEIGHT_M
+from youbot_drake.station.scenario import load_scenario
 
 TABLE_RADIUS_M = 0.4
 NOISE_M = 0.001

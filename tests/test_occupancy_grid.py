@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from youbot_drake.mapping.occupancy_grid import GridSettings, OccupancyGrid
+from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
 
 RES = 0.05
 

@@ -7,13 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from youbot_drake.driver import wheel_speeds
-from youbot_drake.estimation.particle_filter import (
+from youbot_drake.station.driver import wheel_speeds
+from youbot_drake.autonomy.estimation.particle_filter import (
     ParticleFilter, ParticleFilterSettings, relative_pose, search_box, wrap_angle,
 )
-from youbot_drake.estimation.trilateration import predicted_ranges, trilaterate
-from youbot_drake.sensors.beacons import beacon_ranges
-from youbot_drake.sensors.odometry import compose_planar, integrate_wheels, twist_displacement
+from youbot_drake.autonomy.estimation.trilateration import predicted_ranges, trilaterate
+from youbot_drake.station.sensors.beacons import beacon_ranges
+from youbot_drake.station.sensors.odometry import compose_planar, integrate_wheels, twist_displacement
 
 BEACONS = np.array([[0.0, -7.3, 0.05], [7.3, 0.0, 0.05], [-7.3, 5.0, 0.05]])  # house_2022
 BASE_Z = 0.096

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from youbot_drake.driver import wheel_speeds
-from youbot_drake.scenario import ScenarioError, parse_scenario
-from youbot_drake.sensors.beacons import BeaconRangeSensor, BeaconSettings
-from youbot_drake.sensors.odometry import OdometrySettings, WheelOdometry, compose_planar
-from youbot_drake.station import make_station
+from youbot_drake.station.driver import wheel_speeds
+from youbot_drake.station.scenario import ScenarioError, parse_scenario
+from youbot_drake.station.sensors.beacons import BeaconRangeSensor, BeaconSettings
+from youbot_drake.station.sensors.odometry import OdometrySettings, WheelOdometry, compose_planar
+from youbot_drake.station.station import make_station
 
 BEACONS = [[0.0, -7.3, 0.05], [7.3, 0.0, 0.05], [-7.3, 5.0, 0.05]]
 

@@ -10,15 +10,15 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from youbot_drake.estimation.scan_matching import (
+from youbot_drake.autonomy.estimation.scan_matching import (
     LikelihoodField,
     LikelihoodFieldSettings,
     match_scan,
     scan_log_likelihood,
     scan_rays,
 )
-from youbot_drake.mapping.mapper import sensor_pose
-from youbot_drake.mapping.occupancy_grid import GridSettings, OccupancyGrid
+from youbot_drake.autonomy.mapping.mapper import sensor_pose
+from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
 
 RANGE_M = 5.0
 

@@ -4,7 +4,7 @@ import textwrap
 
 import pytest
 
-from youbot_drake.scenario import ScenarioError, load_scenario, parse_scenario
+from youbot_drake.station.scenario import ScenarioError, load_scenario, parse_scenario
 
 
 def test_house_2022_matches_the_reference_scene():
@@ -83,10 +83,10 @@ def test_a_new_house_is_just_a_file():
     assert s.house.objects == [] and s.robot_start.arm_deg[1] == pytest.approx(30.91)
 
 
-@pytest.mark.parametrize("name", __import__("youbot_drake.scenario", fromlist=["x"]).available_scenarios())
+@pytest.mark.parametrize("name", __import__("youbot_drake.station.scenario", fromlist=["x"]).available_scenarios())
 def test_every_shipped_scenario_loads_and_builds(name):
     from youbot_drake.evaluation.true_map import true_map
-    from youbot_drake.station import make_station
+    from youbot_drake.station.station import make_station
 
     s = load_scenario(name)
     make_station(s)

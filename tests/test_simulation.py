@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
 
-from youbot_drake.scenario import load_scenario
-from youbot_drake.simulation import StationSimulation
-from youbot_drake.station import make_station
+from youbot_drake.station.scenario import load_scenario
+from youbot_drake.station.simulation import StationSimulation
+from youbot_drake.station.station import make_station
 
 
 def simulation(scenario, **kwargs):

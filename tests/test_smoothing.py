@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from youbot_drake.mapping.occupancy_grid import GridSettings, OccupancyGrid
-from youbot_drake.planning.grid_planner import cost_to_go
-from youbot_drake.planning.smoothing import segments_clear, smooth_path, waypoints_to_world
+from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
+from youbot_drake.autonomy.planning.grid_planner import cost_to_go
+from youbot_drake.autonomy.planning.smoothing import segments_clear, smooth_path, waypoints_to_world
 
 
 def dense_segment_clear(a, b, passable, per_cell=20) -> bool:

@@ -5,9 +5,9 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from youbot_drake import youbot_model as ym
-from youbot_drake.driver import BaseLimits
-from youbot_drake.scenario import load_scenario, parse_scenario
-from youbot_drake.station import make_station
+from youbot_drake.station.driver import BaseLimits
+from youbot_drake.station.scenario import load_scenario, parse_scenario
+from youbot_drake.station.station import make_station
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +94,7 @@ def test_wheel_speeds_respect_the_caps(open_floor):
         previous = speeds
     assert np.max(np.abs(speeds)) == pytest.approx(limits.max_wheel_speed_rad_s)
     # The true motion is what the capped wheels drive.
-    from youbot_drake.driver import body_twist
+    from youbot_drake.station.driver import body_twist
 
     np.testing.assert_allclose(run.body_twist(), body_twist(speeds), atol=0.01)
 

@@ -10,14 +10,14 @@ import math
 import numpy as np
 import pytest
 
-from youbot_drake.mapping.occupancy_grid import GridSettings, OccupancyGrid
-from youbot_drake.perception.tables import (
+from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
+from youbot_drake.autonomy.perception.tables import (
     TABLE_DIAMETER_M,
     TableDetectionError,
     find_tables,
     table_sightings,
 )
-from youbot_drake.scenario import load_scenario
+from youbot_drake.station.scenario import load_scenario
 
 RADIUS = TABLE_DIAMETER_M / 2
 TOLERANCE_M = 0.03

@@ -2,7 +2,7 @@
 
 import pytest
 
-from youbot_drake.mission.transitions import (
+from youbot_drake.autonomy.mission.transitions import (
     FINAL_PHASES,
     INITIAL_PHASE,
     TRANSITIONS,

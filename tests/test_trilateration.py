@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from youbot_drake.estimation.trilateration import (
+from youbot_drake.autonomy.estimation.trilateration import (
     circle_intersections, horizontal_ranges, predicted_ranges, trilaterate,
 )
 

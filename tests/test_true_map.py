@@ -5,7 +5,7 @@ import pytest
 from scipy import ndimage
 
 from youbot_drake.evaluation.true_map import map_quality, true_map
-from youbot_drake.scenario import load_scenario, parse_scenario
+from youbot_drake.station.scenario import load_scenario, parse_scenario
 
 
 @pytest.fixture(scope="module")

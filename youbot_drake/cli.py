@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from youbot_drake.scenario import ScenarioError, available_scenarios, load_scenario
+from youbot_drake.station.scenario import ScenarioError, available_scenarios, load_scenario
 
 EXIT_USAGE = 2
 EXIT_MISSION_FAILED = 1  # the robot gave up (no three tables on its map, say); metrics say why
@@ -52,8 +52,8 @@ def run_sim(args) -> dict:
     from pydrake.systems.primitives import VectorLogSink
 
     from youbot_drake.scripted import scripted_motion
-    from youbot_drake.simulation import StationSimulation
-    from youbot_drake.station import make_station
+    from youbot_drake.station.simulation import StationSimulation
+    from youbot_drake.station.station import make_station
     from youbot_drake.visualization import Replay, make_meshcat
 
     scenario = load_scenario(args.scenario)
@@ -102,7 +102,7 @@ def run_sim(args) -> dict:
 
 
 def run_explore(args, manipulate: bool = False, initial_grid=None) -> dict:
-    from youbot_drake.autonomy import LOCALIZATION_MILESTONE
+    from youbot_drake.autonomy.diagram import LOCALIZATION_MILESTONE
     from youbot_drake.runs.explore import ExploreOptions, run_exploration
     from youbot_drake.visualization import make_meshcat
 
@@ -148,7 +148,7 @@ def run_mission(args) -> dict:
 
 
 def run_manipulate(args) -> dict:
-    from youbot_drake.mapping.occupancy_grid import OccupancyGrid
+    from youbot_drake.autonomy.mapping.occupancy_grid import OccupancyGrid
 
     stem = Path(args.map) / "map"
     if not stem.with_suffix(".yaml").exists():

@@ -13,10 +13,10 @@ import subprocess
 import sys
 from pathlib import Path
 
-from youbot_drake.mission.transitions import graphviz as mission_graphviz
+from youbot_drake.autonomy.mission.transitions import graphviz as mission_graphviz
 from youbot_drake.pictures import save_house_plan
-from youbot_drake.scenario import available_scenarios, load_scenario
-from youbot_drake.station import make_station
+from youbot_drake.station.scenario import available_scenarios, load_scenario
+from youbot_drake.station.station import make_station
 
 
 def stable_graphviz(diagram, max_depth: int = 1) -> str:

@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib import patches  # noqa: E402
 from matplotlib.transforms import Affine2D  # noqa: E402
 
-from youbot_drake.scenario import Scenario  # noqa: E402
+from youbot_drake.station.scenario import Scenario  # noqa: E402
 
 CHASSIS_M = (0.58, 0.38)
 ROLE_COLOURS = {"easy": "#2b8a3e", "hard": "#c92a2a", "target": "#1864ab", "": "#7f5539"}

@@ -21,14 +21,14 @@ from pydrake.solvers import Solve
 from pydrake.trajectories import PiecewisePolynomial
 
 from youbot_drake import youbot_model as ym
-from youbot_drake.manipulation import grasping
-from youbot_drake.manipulation.grasping import (  # noqa: F401 (chassis_clearance_m: scripted's name, as before)
+from youbot_drake.autonomy.manipulation import grasping
+from youbot_drake.autonomy.manipulation.grasping import (  # noqa: F401 (chassis_clearance_m: scripted's name, as before)
     BasePose,
     SideGrasp,
     base_pose_beside,
     chassis_clearance_m,
 )
-from youbot_drake.manipulation.kinematics import IkFailure
+from youbot_drake.autonomy.manipulation.kinematics import IkFailure
 
 
 def scripted_motion(t: float):
@@ -338,9 +338,9 @@ def run_grasp(object_name: str, scenario=None, time_step_s: float | None = None,
     default), runs the scripted pick-lift-hold of `object_name` and records it."""
     from pydrake.systems.framework import DiagramBuilder
 
-    from youbot_drake.scenario import load_scenario
-    from youbot_drake.simulation import StationSimulation
-    from youbot_drake.station import make_station
+    from youbot_drake.station.scenario import load_scenario
+    from youbot_drake.station.simulation import StationSimulation
+    from youbot_drake.station.station import make_station
 
     scenario = scenario or load_scenario("house_2022")
     if time_step_s:

@@ -11,7 +11,7 @@ import dataclasses as dc
 import numpy as np
 from scipy import ndimage
 
-from youbot_drake.scenario import Scenario
+from youbot_drake.station.scenario import Scenario
 
 SCAN_PLANE_HEIGHT_M = 0.174
 # The youBot's circumscribed radius (0.58 x 0.38 m chassis): where it can turn, it can go.

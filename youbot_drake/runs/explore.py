@@ -27,13 +27,13 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
 from youbot_drake import youbot_model as ym
-from youbot_drake.autonomy import BEACON_RANGE_M, LOCALIZATION_MILESTONE, connect_autonomy, make_autonomy
+from youbot_drake.autonomy.diagram import BEACON_RANGE_M, LOCALIZATION_MILESTONE, connect_autonomy, make_autonomy
 from youbot_drake.evaluation.objects import manipulation_score, object_outcomes
 from youbot_drake.evaluation.true_map import map_quality, true_map
 from youbot_drake.planar import wrap_angle
-from youbot_drake.scenario import Scenario
-from youbot_drake.simulation import StationSimulation
-from youbot_drake.station import make_station
+from youbot_drake.station.scenario import Scenario
+from youbot_drake.station.simulation import StationSimulation
+from youbot_drake.station.station import make_station
 
 
 MISSION_FRAME_S = 0.1

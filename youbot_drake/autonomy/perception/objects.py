@@ -28,7 +28,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 from sklearn.cluster import DBSCAN
 
-from youbot_drake.perception.tables import TABLE_HEIGHT_M
+from youbot_drake.autonomy.perception.tables import TABLE_HEIGHT_M
 
 # The course's objects: a box's base side and a cylinder's diameter, m.
 OBJECT_SIDE_M = 0.05

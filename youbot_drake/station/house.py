@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 
-from youbot_drake.scenario import GraspObject, House
+from youbot_drake.station.scenario import GraspObject, House
 
 FLOOR_THICKNESS_M = 0.1
 # Friction: furniture and floor (wood), the objects (painted wood/plastic on pads).

@@ -19,10 +19,10 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from youbot_drake import ticks
-from youbot_drake.mission.explore import Explorer, ExploreSettings
-from youbot_drake.mission.localize import is_localized, wander
-from youbot_drake.mission.manipulate import Commands, Manipulation, Tools
-from youbot_drake.mission.transitions import FINAL_PHASES, INITIAL_PHASE, next_phase
+from youbot_drake.autonomy.mission.explore import Explorer, ExploreSettings
+from youbot_drake.autonomy.mission.localize import is_localized, wander
+from youbot_drake.autonomy.mission.manipulate import Commands, Manipulation, Tools
+from youbot_drake.autonomy.mission.transitions import FINAL_PHASES, INITIAL_PHASE, next_phase
 
 MANIPULATION_PHASES = ("find_tables", "inspect_tables", "model_table", "fetch", "pick", "carry", "place")
 

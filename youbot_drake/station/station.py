@@ -43,15 +43,15 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import MatrixGain, Multiplexer
 
 from youbot_drake import youbot_model as ym
-from youbot_drake.driver import YoubotDriver, desired_state_mixer
-from youbot_drake.house import house_sdf, object_sdf, object_shape_collision_name
-from youbot_drake.scenario import Scenario, ScenarioError
-from youbot_drake.sensors.beacons import BeaconRangeSensor
-from youbot_drake.sensors.camera import add_camera
-from youbot_drake.sensors.lidar import add_lidar
-from youbot_drake.sensors.gps import gps_and_compass
-from youbot_drake.sensors.odometry import WheelOdometry
-from youbot_drake.sensors.rendering import SensorRenderer
+from youbot_drake.station.driver import YoubotDriver, desired_state_mixer
+from youbot_drake.station.house import house_sdf, object_sdf, object_shape_collision_name
+from youbot_drake.station.scenario import Scenario, ScenarioError
+from youbot_drake.station.sensors.beacons import BeaconRangeSensor
+from youbot_drake.station.sensors.camera import add_camera
+from youbot_drake.station.sensors.lidar import add_lidar
+from youbot_drake.station.sensors.gps import gps_and_compass
+from youbot_drake.station.sensors.odometry import WheelOdometry
+from youbot_drake.station.sensors.rendering import SensorRenderer
 
 
 def add_world(plant, scenario: Scenario):

@@ -12,11 +12,11 @@ import dataclasses as dc
 
 import numpy as np
 
-from youbot_drake.mission.goto import GoToSettings, hold
-from youbot_drake.mission.localize import LocalizeSettings
-from youbot_drake.planning.follower import FollowerSettings, follow
-from youbot_drake.planning.grid_planner import Blacklist, ExplorationSettings, next_goal
-from youbot_drake.planning.smoothing import roomy_cells, smooth_path, waypoints_to_world
+from youbot_drake.autonomy.mission.goto import GoToSettings, hold
+from youbot_drake.autonomy.mission.localize import LocalizeSettings
+from youbot_drake.autonomy.planning.follower import FollowerSettings, follow
+from youbot_drake.autonomy.planning.grid_planner import Blacklist, ExplorationSettings, next_goal
+from youbot_drake.autonomy.planning.smoothing import roomy_cells, smooth_path, waypoints_to_world
 
 
 def _planner_settings() -> ExplorationSettings:

@@ -20,13 +20,13 @@ from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.parsing import ModelDirective, PackageMap
 from pydrake.multibody.plant import MultibodyPlantConfig
 
-from youbot_drake.sensors.beacons import BeaconSettings
-from youbot_drake.sensors.camera import CameraSettings
-from youbot_drake.sensors.lidar import LidarSettings
-from youbot_drake.sensors.odometry import OdometrySettings
+from youbot_drake.station.sensors.beacons import BeaconSettings
+from youbot_drake.station.sensors.camera import CameraSettings
+from youbot_drake.station.sensors.lidar import LidarSettings
+from youbot_drake.station.sensors.odometry import OdometrySettings
 from youbot_drake.youbot_model import REST_POSE_DEG
 
-MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
+MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 HOUSES_DIR = MODELS_DIR / "house"
 
 

@@ -50,7 +50,7 @@ import math
 import numpy as np
 from scipy import ndimage
 
-from youbot_drake.mapping.occupancy_grid import OccupancyGrid
+from youbot_drake.autonomy.mapping.occupancy_grid import OccupancyGrid
 from youbot_drake.youbot_model import HOKUYO_OFFSET_XY
 
 # The score is tempered to that of this many independent rays (see the module).

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from youbot_drake.mapping.occupancy_grid import SOFT_COST_DECAY_M, SOFT_COST_WEIGHT
+from youbot_drake.autonomy.mapping.occupancy_grid import SOFT_COST_DECAY_M, SOFT_COST_WEIGHT
 
 # Candidate points checked per batch from one waypoint.
 _BATCH = 32

@@ -43,7 +43,7 @@ from pydrake.systems.sensors import ImageDepth32F
 
 from youbot_drake import ticks
 from youbot_drake import youbot_model as ym
-from youbot_drake.sensors.rendering import (
+from youbot_drake.station.sensors.rendering import (
     R_SENSOR_CAMERA,
     SensorRenderer,
     depth_camera,

@@ -29,14 +29,14 @@ import math
 import numpy as np
 
 from youbot_drake import youbot_model as ym
-from youbot_drake.manipulation import grasping
-from youbot_drake.manipulation.grasping import IkFailure
-from youbot_drake.mission.goto import GoTo, GoToSettings, footprint_clearance_m
-from youbot_drake.mission.look import CameraCommand, Look, LookSettings, Shot, sweep
-from youbot_drake.perception.objects import classify_table, cluster_objects, points_on_table
-from youbot_drake.perception.tables import TABLE_HEIGHT_M, TableDetectionError, find_tables
+from youbot_drake.autonomy.manipulation import grasping
+from youbot_drake.autonomy.manipulation.grasping import IkFailure
+from youbot_drake.autonomy.mission.goto import GoTo, GoToSettings, footprint_clearance_m
+from youbot_drake.autonomy.mission.look import CameraCommand, Look, LookSettings, Shot, sweep
+from youbot_drake.autonomy.perception.objects import classify_table, cluster_objects, points_on_table
+from youbot_drake.autonomy.perception.tables import TABLE_HEIGHT_M, TableDetectionError, find_tables
 from youbot_drake.planar import wrap_angle
-from youbot_drake.planning.grid_planner import cost_to_go
+from youbot_drake.autonomy.planning.grid_planner import cost_to_go
 
 
 @dc.dataclass(frozen=True)

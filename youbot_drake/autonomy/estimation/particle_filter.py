@@ -60,7 +60,7 @@ import math
 import numpy as np
 from scipy.special import log_ndtr, logsumexp
 
-from youbot_drake.estimation.trilateration import (
+from youbot_drake.autonomy.estimation.trilateration import (
     circle_intersections, horizontal_ranges, predicted_ranges, trilaterate,
 )
 from youbot_drake.youbot_model import BASE_HEIGHT_M

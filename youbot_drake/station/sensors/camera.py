@@ -46,7 +46,7 @@ from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
 
 from youbot_drake import ticks
 from youbot_drake import youbot_model as ym
-from youbot_drake.sensors.rendering import (
+from youbot_drake.station.sensors.rendering import (
     SensorRenderer,
     color_camera,
     depth_camera,

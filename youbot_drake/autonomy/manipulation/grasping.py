@@ -36,7 +36,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from youbot_drake import youbot_model as ym
 # IkFailure is raised through plan_pick and plan_place: the mission may take it from here.
-from youbot_drake.manipulation.kinematics import IkFailure, YoubotKinematics, world_from_base
+from youbot_drake.autonomy.manipulation.kinematics import IkFailure, YoubotKinematics, world_from_base
 
 # ---------------------------------------------------------------------------------------
 # Where the base stands

@@ -11,11 +11,11 @@ import math
 
 from pydrake.systems.framework import DiagramBuilder
 
-from youbot_drake.estimation.beacons import BeaconPoseEstimator, ScanMatchingSettings
-from youbot_drake.estimation.gps import GpsPoseEstimator
-from youbot_drake.mapping.mapper import Mapper, MapperSettings
-from youbot_drake.mission.explore import ExploreSettings
-from youbot_drake.mission.state_machine import MissionStateMachine
+from youbot_drake.autonomy.estimation.beacons import BeaconPoseEstimator, ScanMatchingSettings
+from youbot_drake.autonomy.estimation.gps import GpsPoseEstimator
+from youbot_drake.autonomy.mapping.mapper import Mapper, MapperSettings
+from youbot_drake.autonomy.mission.explore import ExploreSettings
+from youbot_drake.autonomy.mission.state_machine import MissionStateMachine
 
 LIDAR = ("hokuyo.ranges", "hokuyo.angles", "hokuyo.hit", "hokuyo.points")
 ODOMETRY = ("odometry.pose", "odometry.wheel_angles")
@@ -71,8 +71,8 @@ def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = M
     mapping = builder.AddNamedSystem("mapper", Mapper(period_s, center_xy, mapper, initial_grid=initial_grid))
     tools = None
     if manipulation:
-        from youbot_drake.manipulation.kinematics import YoubotKinematics
-        from youbot_drake.mission.manipulate import ManipulationSettings, Tools
+        from youbot_drake.autonomy.manipulation.kinematics import YoubotKinematics
+        from youbot_drake.autonomy.mission.manipulate import ManipulationSettings, Tools
 
         settings = manipulation if isinstance(manipulation, ManipulationSettings) else ManipulationSettings()
         tools = Tools(YoubotKinematics(), settings)

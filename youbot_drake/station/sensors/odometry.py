@@ -14,7 +14,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from youbot_drake import ticks
-from youbot_drake.driver import BaseLimits, body_twist
+from youbot_drake.station.driver import BaseLimits, body_twist
 
 
 @dc.dataclass

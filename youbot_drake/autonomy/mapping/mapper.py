@@ -8,7 +8,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from youbot_drake import ticks
-from youbot_drake.mapping.occupancy_grid import GridSettings, OccupancyGrid
+from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
 from youbot_drake.planar import position_std
 from youbot_drake.youbot_model import HOKUYO_OFFSET_XY
 

@@ -13,9 +13,9 @@ import math
 import numpy as np
 
 from youbot_drake.planar import wrap_angle
-from youbot_drake.planning.follower import FollowerSettings, follow
-from youbot_drake.planning.grid_planner import cost_to_go, nearest_passable
-from youbot_drake.planning.smoothing import roomy_cells, smooth_path, waypoints_to_world
+from youbot_drake.autonomy.planning.follower import FollowerSettings, follow
+from youbot_drake.autonomy.planning.grid_planner import cost_to_go, nearest_passable
+from youbot_drake.autonomy.planning.smoothing import roomy_cells, smooth_path, waypoints_to_world
 
 # The chassis (YOUBOT.md): 0.58 x 0.38 m.
 CHASSIS_HALF_LENGTH_M = 0.29

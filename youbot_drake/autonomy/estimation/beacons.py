@@ -26,11 +26,11 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from youbot_drake import ticks
-from youbot_drake.estimation.particle_filter import ParticleFilter, ParticleFilterSettings, relative_pose
-from youbot_drake.estimation.scan_matching import LikelihoodField, LikelihoodFieldSettings, scan_log_likelihood
-from youbot_drake.estimation.trilateration import trilaterate
-from youbot_drake.mapping.mapper import sensor_pose
-from youbot_drake.mapping.occupancy_grid import OccupancyGrid
+from youbot_drake.autonomy.estimation.particle_filter import ParticleFilter, ParticleFilterSettings, relative_pose
+from youbot_drake.autonomy.estimation.scan_matching import LikelihoodField, LikelihoodFieldSettings, scan_log_likelihood
+from youbot_drake.autonomy.estimation.trilateration import trilaterate
+from youbot_drake.autonomy.mapping.mapper import sensor_pose
+from youbot_drake.autonomy.mapping.occupancy_grid import OccupancyGrid
 from youbot_drake.planar import position_std
 from youbot_drake.youbot_model import BASE_HEIGHT_M
 

@@ -20,8 +20,8 @@ import math
 import numpy as np
 from skimage.graph import MCP_Geometric
 
-from youbot_drake.mapping.occupancy_grid import SOFT_COST_DECAY_M, SOFT_COST_WEIGHT, OccupancyGrid
-from youbot_drake.planning.frontiers import Frontier, frontier_mask, frontier_regions
+from youbot_drake.autonomy.mapping.occupancy_grid import SOFT_COST_DECAY_M, SOFT_COST_WEIGHT, OccupancyGrid
+from youbot_drake.autonomy.planning.frontiers import Frontier, frontier_mask, frontier_regions
 
 
 @dc.dataclass
