@@ -9,7 +9,7 @@ after a warm-up:
 - one filter step (predict + weight + resample when due, ParticleFilter.step) with 1000 and
   5000 particles, with all three beacons heard (1.ii) and with the 5 m range limit (1.iii);
 - the BeaconPoseEstimator's update (the filter step, its estimate, the trilateration baseline),
-  as it records in `update_seconds`, and a whole control period of the system alone in a
+  as it records on its `tick_seconds` port, and a whole control period of the system alone in a
   Simulator (that update plus Drake's copy of the abstract state).
 Target: a filter step under 1 ms with 1000 particles (the control tick has 50 ms).
 """
@@ -81,13 +81,15 @@ def time_system(n_particles: int, max_range_m: float, steps: int) -> tuple[list[
 
     fix(0)
     simulator.Initialize()
-    periods = []
+    periods, updates = [], []
+    tick_seconds = estimator.GetOutputPort("tick_seconds")
     for k in range(1, steps + 1):
         fix(k)
         start = time.perf_counter()
         simulator.AdvanceTo(k * PERIOD_S + ticks.ESTIMATOR_S + 1e-4)
         periods.append(time.perf_counter() - start)
-    return estimator.update_seconds[WARM_UP:], periods[WARM_UP:]
+        updates.append(float(tick_seconds.Eval(context)[0]))
+    return updates[WARM_UP:], periods[WARM_UP:]
 
 
 def summary(seconds: list[float]) -> dict:

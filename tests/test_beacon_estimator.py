@@ -16,7 +16,7 @@ BEACONS = np.array([[0.0, -7.3, 0.05], [7.3, 0.0, 0.05], [-7.3, 5.0, 0.05]])  # 
 BASE_Z = 0.096
 PERIOD = 0.05
 INPUTS = {"beacons.ranges": 3, "beacons.positions": 9, "compass.yaw": 1, "odometry.pose": 3}
-OUTPUTS = {"pose": 3, "covariance": 9, "trilateration": 2}
+OUTPUTS = {"pose": 3, "covariance": 9, "trilateration": 2, "tick_seconds": 1}
 
 
 class Bench:
@@ -81,7 +81,8 @@ def test_a_robot_standing_still_is_found_from_its_first_readings():
     assert np.all(np.linalg.eigvalsh(covariance) > 0) and np.sqrt(covariance[0, 0]) < 0.02
     fix = trilaterate(bench.estimator.GetInputPort("beacons.ranges").Eval(bench.context), BEACONS)
     np.testing.assert_allclose(bench.output("trilateration"), fix.xy)
-    assert len(bench.estimator.update_seconds) == 21  # the 0.001 s tick and one per step
+    # The tick's wall time is in the context, on a port, for the run's metrics.
+    assert 0 < bench.output("tick_seconds")[0] < 1.0
 
 
 def test_without_readings_at_the_start_it_starts_at_the_first_period():

@@ -10,7 +10,32 @@ period's start (the plant steps every 5 ms: nothing moves between the stages). T
 reaches the driver at the next period's start.
 """
 
+import time
+
 SENSORS_S = 0.0005
 ESTIMATOR_S = 0.001
 MAPPER_S = 0.002
 DECISION_S = 0.003
+
+
+class TickTimer:
+    """The wall time (s) of a system's last control tick, in its context: a discrete state and an
+    output port, both `tick_seconds` [1]. The run logs the port; keeping the figure in the context
+    (not in a list on the system) gives two simulators of one diagram their own timings.
+
+        timer = TickTimer(self)                      # in the constructor
+        start = time.perf_counter()                  # at the top of the tick's update
+        ...
+        timer.record(state, start)                   # at its end (state: State or DiscreteValues)
+    """
+
+    def __init__(self, system):
+        self.index = system.DeclareDiscreteState(1)
+        system.DeclareStateOutputPort("tick_seconds", self.index)
+
+    def record(self, state, start: float) -> None:
+        elapsed = time.perf_counter() - start
+        if hasattr(state, "get_mutable_discrete_state"):  # an unrestricted update's State
+            state.get_mutable_discrete_state(self.index).SetAtIndex(0, elapsed)
+        else:  # a discrete update's DiscreteValues
+            state.get_mutable_vector(self.index).SetAtIndex(0, elapsed)

@@ -104,7 +104,10 @@ def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = M
     builder.ExportOutput(mapping.GetOutputPort("grid"), "map.grid")
     for i in range(mission.num_output_ports()):
         port = mission.get_output_port(i)
-        builder.ExportOutput(port, port.get_name())
+        if port.get_name() != "tick_seconds":
+            builder.ExportOutput(port, port.get_name())
+    for system in (estimator, mapping, mission):  # each stage's wall time per tick, for the metrics
+        builder.ExportOutput(system.GetOutputPort("tick_seconds"), f"{system.get_name()}.tick_seconds")
     diagram = builder.Build()
     diagram.set_name("autonomy")
     return diagram

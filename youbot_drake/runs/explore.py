@@ -110,6 +110,11 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
     if autonomy.HasOutputPort("estimate.trilateration"):
         trilateration_log = builder.AddSystem(VectorLogSink(2, publish_period=period))
         builder.Connect(autonomy.GetOutputPort("estimate.trilateration"), trilateration_log.get_input_port())
+    tick_logs = []  # each stage's wall time per tick (estimator, mapper, mission, ...)
+    for port in (autonomy.get_output_port(i) for i in range(autonomy.num_output_ports())):
+        if port.get_name().endswith(".tick_seconds"):
+            tick_logs.append(builder.AddSystem(VectorLogSink(1, publish_period=period)))
+            builder.Connect(port, tick_logs[-1].get_input_port())
     sim = StationSimulation(builder.Build(), station, scenario)
     replay = None
     if options.record:
@@ -166,7 +171,8 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
         heard = np.all(np.isfinite(tri), axis=0)
         localization["trilateration_rmse_m"] = _rms(np.linalg.norm(tri[:, heard] - truth_then[:2, heard], axis=0))
         localization["trilateration_steps"] = int(heard.sum())
-    ticks = _tick_seconds(autonomy, period)
+    # A log at the start of period k holds the stages' ticks of period k - 1 (the first: none).
+    ticks = sum(log.FindLog(sim.context).data()[0, 1:] for log in tick_logs)
     metrics = {
         "milestone": "2.i" if options.manipulate else milestone,
         "navigation_milestone": milestone,
@@ -221,17 +227,6 @@ def _p95(values) -> float:
     values = np.asarray(values)
     values = values[np.isfinite(values)]
     return float(np.percentile(values, 95)) if values.size else math.nan
-
-
-def _tick_seconds(autonomy, period: float) -> np.ndarray:
-    """The autonomy's wall time per control period: estimator + mapper + mission."""
-    per_system = [getattr(autonomy.GetSubsystemByName(n), "update_seconds", []) for n in ("estimator", "mapper", "mission")]
-    n = min(len(s) for s in per_system if s) if any(per_system) else 0
-    total = np.zeros(n)
-    for s in per_system:
-        if s:
-            total += np.asarray(s[:n])
-    return total if n else np.zeros(1)
 
 
 def _write_outputs(out: Path, metrics, grid, truth, scenario, true_path, estimated, replay, manipulation=None) -> None:

@@ -145,7 +145,7 @@ class BeaconPoseEstimator(LeafSystem):
             self._scan = [self.DeclareVectorInputPort(f"hokuyo.{n}", num_rays) for n in ("angles", "ranges", "hit")]
         model = BeaconEstimate(ParticleFilter(settings, np.random.default_rng(seed), max_range_m, BASE_HEIGHT_M))
         self._estimate = self.DeclareAbstractState(AbstractValue.Make(model))
-        self.update_seconds: list[float] = []  # wall time of each periodic update, for the tick metrics
+        self._timer = ticks.TickTimer(self)
         self.DeclareInitializationUnrestrictedUpdateEvent(self._start)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, ticks.ESTIMATOR_S, self._update)
         ticket = {self.abstract_state_ticket(self._estimate)}
@@ -181,7 +181,7 @@ class BeaconPoseEstimator(LeafSystem):
         self._publish(estimate, ranges, beacons)
         if self._scan_matching is not None and pf.initialized:
             self._draw(context, estimate)
-        self.update_seconds.append(time.perf_counter() - start)
+        self._timer.record(state, start)
 
     def _weigh_by_scan(self, context, estimate: BeaconEstimate) -> None:
         """Weighs the particles by how well the scan fits the estimator's map from each, while

@@ -1,5 +1,7 @@
 """Milestone 1.i's estimator: the GPS position and the compass yaw, passed through."""
 
+import time
+
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
@@ -17,6 +19,7 @@ class GpsPoseEstimator(LeafSystem):
         self._gps = self.DeclareVectorInputPort("gps.position", 3)
         self._compass = self.DeclareVectorInputPort("compass.yaw", 1)
         self._pose = self.DeclareDiscreteState(3)
+        self._timer = ticks.TickTimer(self)
         self.DeclareInitializationDiscreteUpdateEvent(self._update)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, ticks.ESTIMATOR_S, self._update)
         self.DeclareStateOutputPort("pose", self._pose)
@@ -26,5 +29,7 @@ class GpsPoseEstimator(LeafSystem):
         )
 
     def _update(self, context, discrete_state):
+        start = time.perf_counter()
         x, y, _ = self._gps.Eval(context)
         discrete_state.get_mutable_vector(self._pose).SetFromVector([x, y, self._compass.Eval(context)[0]])
+        self._timer.record(discrete_state, start)

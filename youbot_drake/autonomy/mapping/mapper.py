@@ -49,7 +49,7 @@ class Mapper(LeafSystem):
         self._hit = self.DeclareVectorInputPort("hokuyo.hit", num_rays)
         start = initial_grid if initial_grid is not None else OccupancyGrid(settings.grid, center_xy)
         self._grid = self.DeclareAbstractState(AbstractValue.Make(start))
-        self.update_seconds: list[float] = []  # wall time of each update, for the tick metrics
+        self._timer = ticks.TickTimer(self)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, ticks.MAPPER_S, self._update)
         self.DeclareAbstractOutputPort(
             "grid", lambda: AbstractValue.Make(OccupancyGrid(start.settings, center_xy)), self._calc_grid,
@@ -66,7 +66,7 @@ class Mapper(LeafSystem):
                              self._hit.Eval(context) > 0.5, self._settings.max_range_m)
             grid.clear_disc(pose[:2], self._settings.footprint_radius_m)
         # Every tick, drawn or not, so the run's tick times add up the same tick's stages.
-        self.update_seconds.append(time.perf_counter() - start)
+        self._timer.record(state, start)
 
     def _calc_grid(self, context, output):
         # The grid itself, not a copy: an unrestricted update works on a copy of the state

@@ -117,7 +117,7 @@ class MissionStateMachine(LeafSystem):
         self._scan = [self.DeclareVectorInputPort(f"hokuyo.{n}", num_rays) for n in ("angles", "ranges", "hit")]
         mission = Mission(explore, resolution_m, manipulate=manipulation is not None)
         self._mission = self.DeclareAbstractState(AbstractValue.Make(mission))
-        self.update_seconds: list[float] = []  # wall time of each tick, for the metrics
+        self._timer = ticks.TickTimer(self)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, ticks.DECISION_S, self._update)
         state = {self.abstract_state_ticket(self._mission)}
         self.DeclareVectorOutputPort("youbot.drive_command", 3,
@@ -156,4 +156,4 @@ class MissionStateMachine(LeafSystem):
             readings = dc.replace(readings, arm_q=arm, gripper_opening=float(gripper[0]), camera_yaw=float(camera_yaw[0]),
                                   camera_points=points, capture_count=float(count[0]))
         mission.tick(context.get_time(), readings, self._settings, self._tools)
-        self.update_seconds.append(time.perf_counter() - start)
+        self._timer.record(state, start)
