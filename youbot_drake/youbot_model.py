@@ -6,6 +6,7 @@ the code spells its names.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +38,11 @@ HOKUYO_FRAME = "hokuyo"
 CAMERA_FRAME = "camera_optical"
 ARM_BASE_FRAME = "arm_base"
 
+# The chassis (m): 0.58 x 0.38, centred on the base frame, x forward.
+CHASSIS_HALF_LENGTH_M = 0.29
+CHASSIS_HALF_WIDTH_M = 0.19
+# The disc the chassis sweeps when it turns on the spot (m): 0.347.
+CHASSIS_RADIUS_M = math.hypot(CHASSIS_HALF_LENGTH_M, CHASSIS_HALF_WIDTH_M)
 # Base-centre frame above the floor (m).
 BASE_HEIGHT_M = 0.096
 # Where the lidar sits on the base (m, base frame): the robot knows its own build.
