@@ -23,7 +23,7 @@ from youbot_drake.station.sensors.camera import CameraSettings, RgbdCamera, add_
 from youbot_drake.station.station import add_world, set_start_pose
 
 BASE_XY, BASE_YAW_DEG = (-1.5, 0.0), 0.0
-# The casing (YOUBOT.md): 0.25 m forward of the base centre, optical axis 0.226 m above the floor.
+# The casing (docs/robot.md): 0.25 m forward of the base centre, optical axis 0.226 m above the floor.
 CAMERA_FORWARD_M, CAMERA_HEIGHT_M = 0.25, 0.226
 BOX_CENTER, BOX_SIZE = (0.0, 0.1, 0.15), (0.3, 0.4, 0.3)
 BOX_RGBA = (0.85, 0.12, 0.10, 1.0)

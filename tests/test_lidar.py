@@ -26,7 +26,7 @@ from youbot_drake.station.station import add_world, set_start_pose
 BASE_XY, BASE_YAW_DEG = (-1.2, -0.4), 15.0
 TABLE_XY, TABLE_RADIUS = (-0.5, 1.8), 0.4
 FRONT_WALL_X = 1.0
-# The mount (YOUBOT.md): 0.23 m forward of the base centre.
+# The mount (docs/robot.md): 0.23 m forward of the base centre.
 HOKUYO_FORWARD_M = 0.23
 # Arm reaching forward and down through the scan plane 5-12 cm in front of the sensor.
 ARM_DEG = [0.0, 68.75, 22.92, 34.38, 0.0]

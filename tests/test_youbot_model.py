@@ -1,4 +1,4 @@
-"""The youBot model (models/youbot/youbot.sdf): names, limits, kinematics against YOUBOT.md,
+"""The youBot model (models/youbot/youbot.sdf): names, limits, kinematics against docs/robot.md,
 self-collision, clearance of the rest pose, and its PD servos in a short simulation."""
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ except ImportError:  # not installed: run from the source tree
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     from youbot_drake import youbot_model as ym
 
-# Heights above the floor with the arm straight up (YOUBOT.md), m.
+# Heights above the floor with the arm straight up (docs/robot.md), m.
 J1_Z, J2_Z, J3_Z, J4_Z = 0.246, 0.401, 0.536, 0.632
 TIP_Z = 0.246 + 0.155 + 0.135 + 0.207
 ARM_X = -0.166  # J0 axis, base frame

@@ -118,7 +118,7 @@ def arm_configuration(plant, plant_context, gripper_tip_target, approach_directi
 
     `plant_context` comes from `ik_context` (all but the arm locked). `seed` (default: the
     context's arm angles) should be a bent arm with the gripper pointing down or out: from
-    the straight-up pose SNOPT mostly fails (DESIGN.md). A 5-joint arm reaches a given approach direction only in the vertical plane through
+    the straight-up pose SNOPT mostly fails (docs/architecture.md). A 5-joint arm reaches a given approach direction only in the vertical plane through
     its J0 axis, and closes its fingers across that plane at J4 = 0; `base_pose_beside` puts
     the object in that plane. Raises IkFailure naming the target if no solution is found.
     """

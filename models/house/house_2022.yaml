@@ -1,4 +1,4 @@
-# The course's reference house (2021-22 edition), from ../shared/reference/SCENE_HOUSE_2022.md.
+# The course's reference house (2021-22 edition); docs/robot.md describes it.
 # World frame: x east, y north, z up, metres; yaw in degrees about +z.
 # Ground truth only: the robot's program discovers all of this with its sensors.
 name: house_2022

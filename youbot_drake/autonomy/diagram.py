@@ -23,7 +23,7 @@ ENCODERS = ("youbot.arm_position_measured", "youbot.gripper_opening_measured", "
 BEACONS = ("beacons.ranges", "beacons.positions")
 CAMERA = ("camera.points", "camera.capture_count", "camera.capture_time", "camera.color_image")
 
-# MILESTONES.md: what the robot's software may read.
+# docs/milestones.md: what the robot's software may read.
 ALLOWED_SENSORS = {
     "1.i": {*LIDAR, "gps.position", "compass.yaw", *ODOMETRY, *ENCODERS},
     "1.ii": {*LIDAR, *BEACONS, "compass.yaw", *ODOMETRY, *ENCODERS},

@@ -2,7 +2,7 @@
 
 Two parts:
 - `BaseLimits` and the plain functions `wheel_speeds`, `body_twist` and `next_wheel_speeds`:
-  the mecanum mix of YOUBOT.md with the 12 rad/s wheel cap, the 0.5 rad/s yaw cap and the
+  the mecanum mix of docs/robot.md with the 12 rad/s wheel cap, the 0.5 rad/s yaw cap and the
   0.6 rad/s-per-step wheel acceleration cap, so exploration times compare with the course's.
 - `YoubotDriver`, a 20 Hz discrete system that applies them to the commands it is given and
   holds the arm, gripper and camera targets (a zero-order hold, as the course's synchronous
@@ -25,7 +25,7 @@ from youbot_drake import youbot_model as ym
 
 @dc.dataclass(frozen=True)
 class BaseLimits:
-    """The base's geometry and the course's caps (YOUBOT.md)."""
+    """The base's geometry and the course's caps (docs/robot.md)."""
 
     wheel_radius_m: float = 0.05
     # Half the wheelbase (x) plus half the track (y): the mecanum mix's lever arm.

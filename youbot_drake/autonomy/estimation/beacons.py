@@ -6,7 +6,7 @@ ranges and sets their yaw from the compass, and publishes the filter's mean and 
 Beside them it publishes one-step trilateration, the baseline the filter is measured against.
 
 The filter lives in the abstract state, numpy Generator included, and changes only through the
-`state` argument of unrestricted updates (DESIGN.md, principle 5), so a seed fixes the run.
+`state` argument of unrestricted updates (docs/architecture.md, deterministic), so a seed fixes the run.
 It starts from the first readings it gets: at the simulation's start if a beacon is heard
 there already (a beacon sensor fixed by hand in a test), otherwise at the first period, once
 the sensors have sampled (in a diagram, initialisation events all read the state from before

@@ -31,7 +31,7 @@ Modelling choices, and why they suit the course:
   3 beacons heard: a Gaussian around a trilateration (its covariance, widened); 2: around the
   two crossings of their range circles; 1: on its range ring; none: anywhere. Always inside
   `search_box` and outside the disks of the beacons not heard (with a range limit).
-- `search_box`: the course says the house is a 15 x 15 m square (MILESTONES.md), and its
+- `search_box`: the course says the house is a 15 x 15 m square (docs/robot.md), and its
   beacons stand inside it; with the house's sides along the world axes (the course's frame)
   the robot is then within [max(beacons) - 15, min(beacons) + 15] on each axis. In house_2022
   that is x in [-7.7, 7.7], y in [-10, 7.7]: it holds for any layout of the beacons inside the
@@ -81,7 +81,7 @@ class ParticleFilterSettings:
     # between the odometry's and the compass's yaw increments (m/rad).
     slip_translation_m_per_rad: float = 0.4
     # Measurement models.
-    beacon_noise_std_m: float = 0.01  # the sensor's (YOUBOT.md)
+    beacon_noise_std_m: float = 0.01  # the sensor's (docs/robot.md)
     # The range likelihood is this many times wider than the sensor's noise: a 1 cm likelihood
     # leaves too few particles in each hypothesis, and the filter then loses the true one
     # (measured on a 1.iii drive from the one-beacon start, 40 runs: 15 % lost it at 1x, none at

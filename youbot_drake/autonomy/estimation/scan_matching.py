@@ -71,7 +71,7 @@ class LikelihoodFieldSettings:
     max_distance_m: float = 0.5
     hit_weight: float = 0.9  # the share of endpoints the map explains ...
     random_weight: float = 0.1  # ... and of the others, spread uniformly over [0, range_max_m]
-    range_max_m: float = 5.0  # the lidar's (YOUBOT.md)
+    range_max_m: float = 5.0  # the lidar's (docs/robot.md)
     # Never-seen cells get the Gaussian only this close (m, centre to centre) to an occupied
     # cell, the floor beyond (see the module): 0 floors them all, inf none.
     unseen_band_m: float = 0.08

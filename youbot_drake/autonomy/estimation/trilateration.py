@@ -5,7 +5,7 @@ particles from scratch (at the start, and when it has lost the robot).
 
 The beacons give 3-D ranges from the base centre (BASE_HEIGHT_M above the floor) to beacons
 at their own height, so a planar solution works with horizontal ranges
-sqrt(r^2 - dz^2): without that correction a 2-D estimate is biased (YOUBOT.md). The least
+sqrt(r^2 - dz^2): without that correction a 2-D estimate is biased (docs/robot.md). The least
 squares itself runs on the 3-D ranges (a few Gauss-Newton steps from a linear solution).
 
 How many beacons are needed:

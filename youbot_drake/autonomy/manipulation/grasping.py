@@ -41,7 +41,7 @@ from youbot_drake.autonomy.manipulation.kinematics import IkFailure, YoubotKinem
 # ---------------------------------------------------------------------------------------
 # Where the base stands
 
-# The youBot's footprint and arm mount in its base frame (YOUBOT.md): the J0 axis is 0.166 m
+# The youBot's footprint and arm mount in its base frame (docs/robot.md): the J0 axis is 0.166 m
 # behind the base centre, on the centre line.
 ARM_BASE_X_M = -0.166
 CHASSIS_HALF_LENGTH_M = 0.29

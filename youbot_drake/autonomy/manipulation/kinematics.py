@@ -3,7 +3,7 @@ camera's mount, all in the BASE frame.
 
 `YoubotKinematics` loads models/youbot/youbot.sdf alone (no house, no objects) into a plant
 of its own and locks every joint but the arm's, so it knows nothing of the world: the robot's
-program may use it freely (DESIGN.md, principle 1).
+program may use it freely (docs/architecture.md, the ground-truth firewall).
 
 The BASE frame B is the model's `base_link`: at the base centre, x forward, y left, z up.
 The model hangs base_link from the world through base_x, base_y, base_yaw, and base_link
@@ -119,7 +119,7 @@ class YoubotKinematics:
 
     def default_seed(self, tip_target_B) -> np.ndarray:
         """A bent arm turned towards the target, gripper pointing out and a little down: from
-        the straight-up pose SNOPT mostly fails (DESIGN.md)."""
+        the straight-up pose SNOPT mostly fails (docs/architecture.md)."""
         d = np.asarray(tip_target_B, dtype=float)[:2] - self.arm_base_in_base[:2]
         j0 = float(np.clip(math.atan2(d[1], d[0]), *ym.ARM_LIMITS_RAD[0]))
         return np.array([j0, 0.3, 1.2, 0.3, 0.0])

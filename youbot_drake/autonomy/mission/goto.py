@@ -17,7 +17,7 @@ from youbot_drake.autonomy.planning.follower import FollowerSettings, follow
 from youbot_drake.autonomy.planning.grid_planner import cost_to_go, nearest_passable
 from youbot_drake.autonomy.planning.smoothing import roomy_cells, smooth_path, waypoints_to_world
 
-# The chassis (YOUBOT.md): 0.58 x 0.38 m.
+# The chassis (docs/robot.md): 0.58 x 0.38 m.
 CHASSIS_HALF_LENGTH_M = 0.29
 CHASSIS_HALF_WIDTH_M = 0.19
 
