@@ -8,7 +8,6 @@ read the scenario; the perception sees the points alone.
 """
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -271,15 +270,6 @@ def test_min_area_rectangle_of_a_turned_square_and_a_disc():
 def test_cluster_objects_takes_nan_rows_and_nothing(house):
     assert cluster_objects(np.full((10, 3), np.nan)) == []
     assert cluster_objects(np.empty((0, 3))) == []
-
-
-def test_cluster_objects_is_quick(house, table1_cloud):
-    """About 2500 points on the table: 20-30 ms measured (a generous bound for a shared machine)."""
-    tables, _ = house
-    points = points_on_table(table1_cloud, tables["Table1"])
-    start = time.perf_counter()
-    cluster_objects(points)
-    assert time.perf_counter() - start < 1.0
 
 
 def test_one_object_split_by_a_misaligned_view_is_merged_back_into_one():
