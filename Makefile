@@ -30,6 +30,7 @@ bench: $(VENV)/.installed
 	$(PY) -m benchmarks.planning_speed --out $(OUT)/bench
 	$(PY) -m benchmarks.filter_speed --out $(OUT)/bench
 	$(PY) -m benchmarks.scan_matching_speed --out $(OUT)/bench
+	$(PY) -m benchmarks.perception_speed --out $(OUT)/bench
 	$(PY) -m benchmarks.exploration --localization gps --out $(OUT)/bench
 	$(PY) -m benchmarks.exploration --localization beacons --out $(OUT)/bench
 	$(PY) -m benchmarks.exploration --localization beacons-5m --out $(OUT)/bench

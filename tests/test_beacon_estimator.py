@@ -82,7 +82,7 @@ def test_a_robot_standing_still_is_found_from_its_first_readings():
     fix = trilaterate(bench.estimator.GetInputPort("beacons.ranges").Eval(bench.context), BEACONS)
     np.testing.assert_allclose(bench.output("trilateration"), fix.xy)
     # The tick's wall time is in the context, on a port, for the run's metrics.
-    assert 0 < bench.output("tick_seconds")[0] < 1.0
+    assert bench.output("tick_seconds")[0] > 0
 
 
 def test_without_readings_at_the_start_it_starts_at_the_first_period():

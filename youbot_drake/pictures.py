@@ -14,9 +14,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib import patches  # noqa: E402
 from matplotlib.transforms import Affine2D  # noqa: E402
 
+from youbot_drake import youbot_model as ym  # noqa: E402
 from youbot_drake.station.scenario import Scenario  # noqa: E402
 
-CHASSIS_M = (0.58, 0.38)
 ROLE_COLOURS = {"easy": "#2b8a3e", "hard": "#c92a2a", "target": "#1864ab", "": "#7f5539"}
 
 
@@ -48,8 +48,8 @@ def draw_house(scenario: Scenario, ax) -> None:
 
 
 def draw_robot(ax, x, y, yaw, label=None, colour="#e8590c"):
-    length, width = CHASSIS_M
-    body = patches.Rectangle((-length / 2, -width / 2), length, width, facecolor=colour, alpha=0.6)
+    body = patches.Rectangle((-ym.CHASSIS_HALF_LENGTH_M, -ym.CHASSIS_HALF_WIDTH_M), 2 * ym.CHASSIS_HALF_LENGTH_M,
+                             2 * ym.CHASSIS_HALF_WIDTH_M, facecolor=colour, alpha=0.6)
     body.set_transform(Affine2D().rotate(yaw).translate(x, y) + ax.transData)
     ax.add_patch(body)
     ax.arrow(x, y, 0.45 * math.cos(yaw), 0.45 * math.sin(yaw), width=0.04, color=colour)
