@@ -1,21 +1,31 @@
-"""The grasp scene's real-time factor and slip: the scripted pick-lift-hold on house_2022's table 1.
+"""The grasp scene's real-time factor and slip: the scripted pick on house_2022's table 1.
 
     python -m benchmarks.grasp_speed [--runs 3] [--time-step 0.005] [--out out/bench]
 
-Each run builds the station with the youBot beside table 1, solves the arm's IK and runs the
-whole script of youbot_drake/scripted.py (settle, pre-grasp, approach, close, lift 10 cm,
-hold 5 s; 13.5 s simulated). The real-time factor is simulated time over the wall time of
-the simulation alone (the build and the IK solves are reported apart). Each configuration
-runs several times; the report gives the median and the spread, and the slip of the object
-in the gripper_tip frame from grasp closed to the end of the hold.
+Each run builds the station with the youBot beside table 1 and a GraspController on its arm,
+and runs youbot_drake/scripted.py's pick (the controller plans it, then reaches, closes,
+lifts 10 cm and moves into the carry pose) and a 5 s hold there: about 19.5 s simulated. The
+real-time factor is simulated time over the wall time of the simulation (the build is left
+out; the plan's IK solves, made inside the controller's first tick, are in it and reported
+apart). Each configuration runs several times; the report gives the median and the spread,
+and the slip of the object in the gripper_tip frame from grasp closed to the top of the
+straight lift (`slip_lift_mm`) and to the end of the hold in the carry pose (`slip_mm`; the
+swing into the carry pose shifts the object in the pads by about a millimetre).
+Last, the wall time of planning a pick and a place alone (`plan_times`).
 """
 
 import argparse
+import math
 import statistics
+import time
 
 import numpy as np
 
+from youbot_drake import youbot_model as ym
+from youbot_drake.autonomy.manipulation import grasping as g
+from youbot_drake.autonomy.manipulation.kinematics import YoubotKinematics
 from youbot_drake.scripted import run_grasp
+from youbot_drake.station.scenario import load_scenario
 
 from benchmarks.report import write_report
 
@@ -28,11 +38,12 @@ CONFIGS = {
 
 def one_run(object_name: str, sleep_objects: bool = True, time_step_s: float | None = None) -> dict:
     record = run_grasp(object_name, time_step_s=time_step_s, sleep_objects=sleep_objects)
-    solves = record.script.ik_solve_times_s
+    solves = record.ik_solve_times_s
     return {
         "simulated_s": float(record.times_s[-1] - record.times_s[0]),
         "wall_time_s": record.wall_time_s,
         "realtime_factor": record.realtime_factor,
+        "slip_lift_mm": record.slip_m(record.lift_top_s) * 1e3,
         "slip_mm": record.slip_m() * 1e3,
         "opening_held_mm": float(record.opening_m[-1] * 1e3),
         "lifted_mm": float((record.object_z_m[-1] - record.object_z_m[0]) * 1e3),
@@ -40,6 +51,30 @@ def one_run(object_name: str, sleep_objects: bool = True, time_step_s: float | N
         "ik_median_ms": float(np.median(solves) * 1e3),
         "ik_max_ms": float(np.max(solves) * 1e3),
     }
+
+
+def plan_times(runs: int) -> dict:
+    """Wall time (ms) of plan_pick for table 1's redRectangle from the rest pose and of
+    plan_place on the target table from the carry pose, each the median of `runs`."""
+    house = load_scenario("house_2022")
+    obj = next(o for o in house.house.objects if o.name == "redRectangle")
+    table1, target = np.array([-3.0, -6.0]), np.array([-4.5, 2.0])
+    a = g.approach_yaw(obj.xyz_m, obj.shape, math.radians(obj.rpy_deg[2]), table1)
+    base = g.base_pose_beside(table1, obj.xyz_m, a)
+    spot = g.place_spots(target, 5)[0]
+    a_place = g.approach_yaw(spot, "cylinder", None, target)
+    place_base = g.base_pose_beside(target, spot, a_place)
+    kin = YoubotKinematics()
+    pick_ms, place_ms = [], []
+    for _ in range(runs):
+        start = time.perf_counter()
+        pick = g.plan_pick(kin, base, obj.xyz_m, a, 0.185, ym.REST_POSE_RAD)
+        middle = time.perf_counter()
+        g.plan_place(kin, place_base, [*spot, 0.185 + 0.03], a_place, 0.185, pick.to_carry.end_q)
+        place_ms.append((time.perf_counter() - middle) * 1e3)
+        pick_ms.append((middle - start) * 1e3)
+    return {"pick_ms": statistics.median(pick_ms), "place_ms": statistics.median(place_ms),
+            "ik_median_ms": float(np.median(kin.solve_times_s) * 1e3)}
 
 
 def main(argv=None):
@@ -54,20 +89,26 @@ def main(argv=None):
         for i in range(args.runs):
             runs.append(one_run(time_step_s=args.time_step, **kwargs))
             print(f"  {label} run {i + 1}: {runs[-1]['realtime_factor']:.1f}x real time, "
-                  f"slip {runs[-1]['slip_mm']:.3f} mm", flush=True)
+                  f"slip {runs[-1]['slip_lift_mm']:.3f} mm at the lift's top, {runs[-1]['slip_mm']:.3f} mm "
+                  f"in the carry pose", flush=True)
         results[label] = {
             "runs": runs,
             "median_realtime_factor": statistics.median(r["realtime_factor"] for r in runs),
+            "median_slip_lift_mm": statistics.median(r["slip_lift_mm"] for r in runs),
             "median_slip_mm": statistics.median(r["slip_mm"] for r in runs),
             "median_ik_ms": statistics.median(r["ik_median_ms"] for r in runs),
         }
     step = f"time step {args.time_step:g} s" if args.time_step else "the scenario's time step"
-    print(f"\ngrasp scene (pick, lift 10 cm, hold 5 s), {step}, median of {args.runs}:")
-    print(f"  {'configuration':48s} {'real time':>10s} {'slip mm':>8s} {'IK ms':>6s}")
+    print(f"\ngrasp scene (pick into the carry pose, hold 5 s), {step}, median of {args.runs}:")
+    print(f"  {'configuration':48s} {'real time':>10s} {'slip mm: lift':>13s} {'carry':>6s} {'IK ms':>6s}")
     for label, r in results.items():
         factors = ", ".join(f"{x['realtime_factor']:.1f}" for x in r["runs"])
-        print(f"  {label:48s} {r['median_realtime_factor']:9.1f}x {r['median_slip_mm']:8.3f} "
+        print(f"  {label:48s} {r['median_realtime_factor']:9.1f}x {r['median_slip_lift_mm']:13.3f} {r['median_slip_mm']:6.3f} "
               f"{r['median_ik_ms']:6.2f}  (runs: {factors})")
+    plans = plan_times(max(args.runs, 5))
+    print(f"  planning alone: pick {plans['pick_ms']:.0f} ms, place {plans['place_ms']:.0f} ms "
+          f"(IK median {plans['ik_median_ms']:.2f} ms)")
+    results["plan_times"] = plans
     write_report(args.out, "grasp_speed", results)
 
 

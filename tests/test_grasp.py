@@ -1,5 +1,6 @@
-"""Grasp feasibility: the scripted side grasp (youbot_drake/scripted.py) picks a box and a
-cylinder from house_2022's table 1, lifts each 10 cm and holds it 5 s, objects asleep as usual."""
+"""Grasp feasibility: the scripted pick (youbot_drake/scripted.py: the GraspController asked
+from ground truth) takes a box and a cylinder from house_2022's table 1, lifts each into the
+carry pose and holds it there 5 s, objects asleep as usual."""
 
 import math
 
@@ -8,8 +9,9 @@ import pytest
 
 from youbot_drake import scripted
 from youbot_drake import youbot_model as ym
+from youbot_drake.autonomy.manipulation import grasping as g
+from youbot_drake.autonomy.manipulation.kinematics import YoubotKinematics, world_from_base
 from youbot_drake.station.scenario import load_scenario
-from youbot_drake.station.station import make_station
 
 TABLE1 = np.array([-3.0, -6.0])
 
@@ -38,8 +40,8 @@ def test_a_box_is_approached_along_its_face_normal_nearest_the_tables_centre(hou
 def test_base_pose_beside_the_table_puts_the_object_on_the_left_within_reach(house, name):
     obj = by_name(house, name)
     a = scripted.approach_yaw(obj, TABLE1)
-    base = scripted.base_pose_beside(TABLE1, obj.xyz_m, a)
-    assert scripted.chassis_clearance_m(base, TABLE1, 0.4) >= 0.05
+    base = g.base_pose_beside(TABLE1, obj.xyz_m, a)
+    assert g.chassis_clearance_m(base, TABLE1, 0.4) >= 0.05
     to_object = np.array(obj.xyz_m[:2]) - base.arm_base_xy()
     assert np.linalg.norm(to_object) == pytest.approx(0.44)
     bearing = math.atan2(to_object[1], to_object[0]) - base.yaw_rad
@@ -49,38 +51,7 @@ def test_base_pose_beside_the_table_puts_the_object_on_the_left_within_reach(hou
 def test_a_base_pose_too_close_to_the_table_is_refused(house):
     obj = by_name(house, "redRectangle")
     with pytest.raises(ValueError, match="between chassis and table"):
-        scripted.base_pose_beside(TABLE1, obj.xyz_m, scripted.approach_yaw(obj, TABLE1), reach_m=0.25)
-
-
-def test_arm_configuration_reaches_the_target_with_the_asked_approach(house):
-    obj = by_name(house, "redRectangle")
-    a = scripted.approach_yaw(obj, TABLE1)
-    base = scripted.base_pose_beside(TABLE1, obj.xyz_m, a)
-    plant, context = scripted.ik_context(make_station(house), base)
-    approach = np.array([math.cos(a), math.sin(a), -0.5])
-    approach /= np.linalg.norm(approach)
-    fingers = np.array([-math.sin(a), math.cos(a), 0.0])
-    target = np.array([*obj.xyz_m[:2], 0.25])
-    q, solve_time = scripted.arm_configuration(plant, context, target, approach, fingers,
-                                               seed=[math.pi / 2, 0.3, 1.2, 0.3, 0.0])
-    assert solve_time < 0.1
-    for name, angle in zip(ym.ARM_JOINTS, q):
-        plant.GetJointByName(name).set_angle(context, angle)
-    X_WG = plant.GetFrameByName(ym.GRIPPER_TIP_FRAME).CalcPoseInWorld(context)
-    np.testing.assert_allclose(X_WG.translation(), target, atol=1e-3)
-    assert X_WG.rotation().col(2) @ approach > math.cos(math.radians(2.5))
-    assert abs(X_WG.rotation().col(1) @ fingers) > math.cos(math.radians(2.5))
-    # The base joints stayed where they were locked.
-    base_now = [plant.GetJointByName(n).GetOnePosition(context) for n in ym.BASE_JOINTS]
-    np.testing.assert_allclose(base_now, [base.x_m, base.y_m, base.yaw_rad], atol=1e-12)
-
-
-def test_an_unreachable_target_raises(house):
-    obj = by_name(house, "redRectangle")
-    a = scripted.approach_yaw(obj, TABLE1)
-    plant, context = scripted.ik_context(make_station(house), scripted.base_pose_beside(TABLE1, obj.xyz_m, a))
-    with pytest.raises(scripted.IkFailure, match="no arm configuration"):
-        scripted.arm_configuration(plant, context, [*TABLE1, 0.25], [0, 0, -1.0])  # the table's far side
+        g.base_pose_beside(TABLE1, obj.xyz_m, scripted.approach_yaw(obj, TABLE1), reach_m=0.25)
 
 
 # ---------------------------------------------------------------- the grasps
@@ -91,17 +62,21 @@ def grasp(request):
     return scripted.run_grasp(request.param)
 
 
-def test_the_object_is_lifted_10_cm_and_held_without_slipping(grasp):
-    name = grasp.script.object_name
+def test_the_object_is_lifted_into_the_carry_pose_and_held_without_slipping(grasp):
+    name = grasp.object_name
     closed = grasp.closed_index()
-    slip = grasp.slip_m()
-    print(f"\n{name}: slip {slip * 1e3:.3f} mm from grasp closed (t = {grasp.times_s[closed]:.2f} s) "
-          f"to the end of the hold (t = {grasp.times_s[-1]:.2f} s); opening {grasp.opening_m[-1] * 1e3:.1f} mm; "
-          f"real time x{grasp.realtime_factor:.1f}")
-    assert grasp.times_s[closed] < grasp.script.lift_start_s  # closed before the lift
-    assert slip < 2e-3
-    assert grasp.object_z_m[-1] - grasp.object_z_m[0] == pytest.approx(0.10, abs=0.01)
-    assert grasp.times_s[-1] - grasp.script.lift_end_s >= 5.0
+    slip, slip_lift = grasp.slip_m(), grasp.slip_m(grasp.lift_top_s)
+    print(f"\n{name}: slip from grasp closed (t = {grasp.times_s[closed]:.2f} s) {slip_lift * 1e3:.3f} mm at the "
+          f"lift's top (t = {grasp.lift_top_s:.2f} s), {slip * 1e3:.3f} mm at the end of the hold in the carry pose "
+          f"(t = {grasp.times_s[-1]:.2f} s); opening {grasp.opening_m[-1] * 1e3:.1f} mm")
+    assert grasp.times_s[closed] < grasp.lift_start_s  # closed before the lift
+    assert slip_lift < 1e-3 and slip < 2e-3
+    # The tip went from the grasp point to the carry pose, and the object with it.
+    kin = YoubotKinematics()
+    carry_W = world_from_base(grasp.request.base_pose) @ kin.tip_in_base(g.carry_configuration(kin)).translation()
+    grasp_z = g.tip_height_for(grasp.request.target_xyz[2], grasp.request.table_top_z_m)
+    assert grasp.object_z_m[-1] - grasp.object_z_m[0] == pytest.approx(carry_W[2] - grasp_z, abs=0.005)
+    assert grasp.times_s[-1] - grasp.lift_end_s >= 5.0
 
 
 def test_the_fingers_hold_the_object_not_thin_air(grasp):
@@ -114,11 +89,11 @@ def test_the_object_is_clear_of_the_table_during_the_hold(grasp):
     hold = grasp.hold_steps()
     assert hold.sum() >= 100  # 5 s at 20 Hz
     assert not grasp.object_touches_house[hold].any()
-    assert grasp.object_touches_house[grasp.times_s < grasp.script.close_s].any()  # it stood on it
+    assert grasp.object_touches_house[grasp.times_s < grasp.close_s].any()  # it stood on it
 
 
 def test_only_the_fingers_touch_anything_and_only_the_object(grasp):
-    name = grasp.script.object_name
+    name = grasp.object_name
     assert grasp.robot_contacts == {(finger, name) for finger in ym.FINGER_LINKS}
 
 
