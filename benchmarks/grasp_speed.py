@@ -22,8 +22,9 @@ import time
 import numpy as np
 
 from youbot_drake import youbot_model as ym
-from youbot_drake.autonomy.manipulation import grasping as g
+from youbot_drake.autonomy.manipulation.base_placement import approach_yaw, base_pose_beside, place_spots
 from youbot_drake.autonomy.manipulation.kinematics import YoubotKinematics
+from youbot_drake.autonomy.manipulation.pick_and_place import plan_pick, plan_place
 from youbot_drake.scripted import run_grasp
 from youbot_drake.station.scenario import load_scenario
 
@@ -59,18 +60,18 @@ def plan_times(runs: int) -> dict:
     house = load_scenario("house_2022")
     obj = next(o for o in house.house.objects if o.name == "redRectangle")
     table1, target = np.array([-3.0, -6.0]), np.array([-4.5, 2.0])
-    a = g.approach_yaw(obj.xyz_m, obj.shape, math.radians(obj.rpy_deg[2]), table1)
-    base = g.base_pose_beside(table1, obj.xyz_m, a)
-    spot = g.place_spots(target, 5)[0]
-    a_place = g.approach_yaw(spot, "cylinder", None, target)
-    place_base = g.base_pose_beside(target, spot, a_place)
+    a = approach_yaw(obj.xyz_m, obj.shape, math.radians(obj.rpy_deg[2]), table1)
+    base = base_pose_beside(table1, obj.xyz_m, a)
+    spot = place_spots(target, 5)[0]
+    a_place = approach_yaw(spot, "cylinder", None, target)
+    place_base = base_pose_beside(target, spot, a_place)
     kin = YoubotKinematics()
     pick_ms, place_ms = [], []
     for _ in range(runs):
         start = time.perf_counter()
-        pick = g.plan_pick(kin, base, obj.xyz_m, a, 0.185, ym.REST_POSE_RAD)
+        pick = plan_pick(kin, base, obj.xyz_m, a, 0.185, ym.REST_POSE_RAD)
         middle = time.perf_counter()
-        g.plan_place(kin, place_base, [*spot, 0.185 + 0.03], a_place, 0.185, pick.to_carry.end_q)
+        plan_place(kin, place_base, [*spot, 0.185 + 0.03], a_place, 0.185, pick.to_carry.end_q)
         place_ms.append((time.perf_counter() - middle) * 1e3)
         pick_ms.append((middle - start) * 1e3)
     return {"pick_ms": statistics.median(pick_ms), "place_ms": statistics.median(place_ms),

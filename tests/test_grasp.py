@@ -9,8 +9,9 @@ import pytest
 
 from youbot_drake import scripted
 from youbot_drake import youbot_model as ym
-from youbot_drake.autonomy.manipulation import grasping as g
+from youbot_drake.autonomy.manipulation.base_placement import base_pose_beside, chassis_clearance_m
 from youbot_drake.autonomy.manipulation.kinematics import YoubotKinematics, world_from_base
+from youbot_drake.autonomy.manipulation.pick_and_place import carry_configuration, tip_height_for
 from youbot_drake.station.scenario import load_scenario
 
 TABLE1 = np.array([-3.0, -6.0])
@@ -40,8 +41,8 @@ def test_a_box_is_approached_along_its_face_normal_nearest_the_tables_centre(hou
 def test_base_pose_beside_the_table_puts_the_object_on_the_left_within_reach(house, name):
     obj = by_name(house, name)
     a = scripted.approach_yaw(obj, TABLE1)
-    base = g.base_pose_beside(TABLE1, obj.xyz_m, a)
-    assert g.chassis_clearance_m(base, TABLE1, 0.4) >= 0.05
+    base = base_pose_beside(TABLE1, obj.xyz_m, a)
+    assert chassis_clearance_m(base, TABLE1, 0.4) >= 0.05
     to_object = np.array(obj.xyz_m[:2]) - base.arm_base_xy()
     assert np.linalg.norm(to_object) == pytest.approx(0.44)
     bearing = math.atan2(to_object[1], to_object[0]) - base.yaw_rad
@@ -51,7 +52,7 @@ def test_base_pose_beside_the_table_puts_the_object_on_the_left_within_reach(hou
 def test_a_base_pose_too_close_to_the_table_is_refused(house):
     obj = by_name(house, "redRectangle")
     with pytest.raises(ValueError, match="between chassis and table"):
-        g.base_pose_beside(TABLE1, obj.xyz_m, scripted.approach_yaw(obj, TABLE1), reach_m=0.25)
+        base_pose_beside(TABLE1, obj.xyz_m, scripted.approach_yaw(obj, TABLE1), reach_m=0.25)
 
 
 # ---------------------------------------------------------------- the grasps
@@ -73,8 +74,8 @@ def test_the_object_is_lifted_into_the_carry_pose_and_held_without_slipping(gras
     assert slip_lift < 1e-3 and slip < 2e-3
     # The tip went from the grasp point to the carry pose, and the object with it.
     kin = YoubotKinematics()
-    carry_W = world_from_base(grasp.request.base_pose) @ kin.tip_in_base(g.carry_configuration(kin)).translation()
-    grasp_z = g.tip_height_for(grasp.request.target_xyz[2], grasp.request.table_top_z_m)
+    carry_W = world_from_base(grasp.request.base_pose) @ kin.tip_in_base(carry_configuration(kin)).translation()
+    grasp_z = tip_height_for(grasp.request.target_xyz[2], grasp.request.table_top_z_m)
     assert grasp.object_z_m[-1] - grasp.object_z_m[0] == pytest.approx(carry_W[2] - grasp_z, abs=0.005)
     assert grasp.times_s[-1] - grasp.lift_end_s >= 5.0
 

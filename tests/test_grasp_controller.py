@@ -16,9 +16,10 @@ from pydrake.systems.framework import DiagramBuilder
 
 from youbot_drake import scripted, ticks
 from youbot_drake import youbot_model as ym
-from youbot_drake.autonomy.manipulation import grasping as g
+from youbot_drake.autonomy.manipulation.base_placement import approach_yaw, base_pose_beside, place_spots
 from youbot_drake.autonomy.manipulation.grasp_controller import GraspController, GraspRequest, GraspSettings
 from youbot_drake.autonomy.manipulation.kinematics import YoubotKinematics, world_from_base
+from youbot_drake.autonomy.manipulation.pick_and_place import carry_configuration, plan_pick, plan_place
 from youbot_drake.station.scenario import load_scenario
 from youbot_drake.station.simulation import StationSimulation
 from youbot_drake.station.station import make_station
@@ -42,8 +43,8 @@ def kin():
 def pick_request(house, name="redRectangle", request_id=1, **changes):
     obj = next(o for o in house.house.objects if o.name == name)
     center = np.array(obj.xyz_m)
-    a = g.approach_yaw(center, obj.shape, math.radians(obj.rpy_deg[2]), TABLE1)
-    base = g.base_pose_beside(TABLE1, center, a).as_array()
+    a = approach_yaw(center, obj.shape, math.radians(obj.rpy_deg[2]), TABLE1)
+    base = base_pose_beside(TABLE1, center, a).as_array()
     fields = dict(base_pose=base, target_xyz=center, approach_yaw_rad=a, object_width_m=min(obj.size_m[:2]),
                   table_top_z_m=TABLE_TOP_Z)
     fields.update(changes)
@@ -51,9 +52,9 @@ def pick_request(house, name="redRectangle", request_id=1, **changes):
 
 
 def place_request(request_id, height_m=0.06):
-    spot = g.place_spots(TARGET_TABLE, 5)[0]
-    a = g.approach_yaw(spot, "cylinder", None, TARGET_TABLE)
-    base = g.base_pose_beside(TARGET_TABLE, spot, a).as_array()
+    spot = place_spots(TARGET_TABLE, 5)[0]
+    a = approach_yaw(spot, "cylinder", None, TARGET_TABLE)
+    base = base_pose_beside(TARGET_TABLE, spot, a).as_array()
     return GraspRequest(request_id, "place", base, [*spot, TABLE_TOP_Z + height_m / 2], a, table_top_z_m=TABLE_TOP_Z)
 
 
@@ -169,7 +170,7 @@ def test_a_pick_reaches_closes_lifts_and_holds_in_the_carry_pose(kin, house):
     bench.until_state("held")
     assert bench.status.message == "fingers at 49.1 mm: held"
     assert bench.messages() == ["reach", "close", "lift", "held"]
-    np.testing.assert_allclose(bench.arm, g.carry_configuration(kin), atol=1e-9)
+    np.testing.assert_allclose(bench.arm, carry_configuration(kin), atol=1e-9)
     assert bench.gripper == ym.GRIPPER_CLOSED_M
 
 
@@ -177,7 +178,7 @@ def test_a_pick_plays_the_plan_the_mission_played(kin, house):
     # The same plan from the same start: at the close, the arm is where plan_pick's approach ends.
     bench = Bench(kin)
     request = pick_request(house)
-    plan = g.plan_pick(kin, request.base_pose, request.target_xyz, request.approach_yaw_rad, TABLE_TOP_Z,
+    plan = plan_pick(kin, request.base_pose, request.target_xyz, request.approach_yaw_rad, TABLE_TOP_Z,
                        ym.REST_POSE_RAD)
     bench.request(request)
     t0 = bench.until_stage("reach")
@@ -201,7 +202,7 @@ def test_fingers_closed_on_nothing_back_out_open(kin, house):
     assert bench.gripper == ym.GRIPPER_OPEN_M
     # Backed out along the approach to the pre-grasp point.
     grasp = np.array([*request.target_xyz[:2], TABLE_TOP_Z + 0.035])
-    plan = g.plan_pick(kin, request.base_pose, request.target_xyz, request.approach_yaw_rad, TABLE_TOP_Z,
+    plan = plan_pick(kin, request.base_pose, request.target_xyz, request.approach_yaw_rad, TABLE_TOP_Z,
                        ym.REST_POSE_RAD)
     pre = grasp - GraspSettings().grasp.approach_m * plan.approach_W
     assert np.linalg.norm(tip_W(kin, request, bench.arm) - pre) < 1e-3
@@ -235,8 +236,8 @@ def test_a_place_lowers_opens_and_retreats_then_rest_plays_its_to_rest(kin, hous
     bench = Bench(kin)
     held(bench, house)
     request = place_request(2)
-    plan = g.plan_place(kin, request.base_pose, request.target_xyz, request.approach_yaw_rad, TABLE_TOP_Z,
-                        g.carry_configuration(kin), grasp_offset_z_m=0.005)  # how the 0.06 m box was held
+    plan = plan_place(kin, request.base_pose, request.target_xyz, request.approach_yaw_rad, TABLE_TOP_Z,
+                        carry_configuration(kin), grasp_offset_z_m=0.005)  # how the 0.06 m box was held
     bench.request(request)
     bench.until_stage("open")
     np.testing.assert_allclose(bench.arm, plan.lower.end_q, atol=1e-9)

@@ -1,4 +1,4 @@
-"""The manipulation core (youbot_drake/manipulation): the robot's own kinematics against the
+"""The manipulation core (youbot_drake/autonomy/manipulation): the robot's own kinematics against the
 station's plant and camera, the pick and place plans on house_2022's tables, the place spots,
 the grasp check, and one pick played in simulation: picked, carried and driven with.
 
@@ -7,7 +7,6 @@ file), the robot standing where base_pose_beside puts it.
 """
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -15,8 +14,22 @@ from pydrake.systems.framework import DiagramBuilder
 
 from youbot_drake import scripted
 from youbot_drake import youbot_model as ym
-from youbot_drake.autonomy.manipulation import grasping as g
+from youbot_drake.autonomy.manipulation.arm_motion import lowest_tip_outside_footprint_m
+from youbot_drake.autonomy.manipulation.base_placement import (
+    ARM_BASE_X_M,
+    PLACE_RADIUS_M,
+    approach_yaw,
+    base_pose_beside,
+    place_spots,
+)
 from youbot_drake.autonomy.manipulation.kinematics import IkFailure, YoubotKinematics, world_from_base
+from youbot_drake.autonomy.manipulation.pick_and_place import (
+    HELD_MIN_OPENING_M,
+    carry_configuration,
+    grasp_check,
+    plan_pick,
+    plan_place,
+)
 from youbot_drake.station.scenario import load_scenario
 from youbot_drake.station.simulation import StationSimulation
 from youbot_drake.station.station import make_station
@@ -48,8 +61,8 @@ def perceived(obj):
 
 def standing_beside(obj):
     center, shape, yaw = perceived(obj)
-    a = g.approach_yaw(center, shape, yaw, TABLE1)
-    return g.base_pose_beside(TABLE1, center, a), a
+    a = approach_yaw(center, shape, yaw, TABLE1)
+    return base_pose_beside(TABLE1, center, a), a
 
 
 def set_base_and_arm(plant, context, pose_xyyaw, q_arm=None, camera_yaw=None):
@@ -138,6 +151,10 @@ def test_camera_points_turned_into_the_world_land_on_the_box(house, kin, station
 # ---------------------------------------------------------------- inverse kinematics
 
 
+def test_the_arm_base_placement_assumes_is_the_models(kin):
+    assert kin.arm_base_in_base[:2] == pytest.approx([ARM_BASE_X_M, 0.0], abs=1e-9)
+
+
 def test_solve_reaches_a_target_with_the_asked_approach_and_fingers(kin):
     approach = np.array([0.0, math.cos(0.35), -math.sin(0.35)])  # out to the left, pitched down
     fingers = np.array([-1.0, 0.0, 0.0])
@@ -160,11 +177,11 @@ def test_an_unreachable_target_raises_naming_it(kin):
 
 def test_a_box_is_approached_along_its_face_normal_nearest_the_tables_centre():
     # redRectangle: yaw 20 deg; the table's centre lies at 218.7 deg from it.
-    a = g.approach_yaw([-2.75, -5.8], "box", math.radians(20.0), TABLE1)
+    a = approach_yaw([-2.75, -5.8], "box", math.radians(20.0), TABLE1)
     assert math.degrees(a) % 360 == pytest.approx(200.0)
     inward = math.atan2(TABLE1[1] + 5.8, TABLE1[0] + 2.75)
-    assert g.approach_yaw([-2.75, -5.8], "cylinder", 0.3, TABLE1) == pytest.approx(inward)
-    assert g.approach_yaw([-2.75, -5.8], "box", None, TABLE1) == pytest.approx(inward)
+    assert approach_yaw([-2.75, -5.8], "cylinder", 0.3, TABLE1) == pytest.approx(inward)
+    assert approach_yaw([-2.75, -5.8], "box", None, TABLE1) == pytest.approx(inward)
 
 
 @pytest.fixture(scope="module")
@@ -173,7 +190,7 @@ def picks(house, kin):
     for name in TABLE1_OBJECTS:
         obj = by_name(house, name)
         base, a = standing_beside(obj)
-        out[name] = (obj, base, g.plan_pick(kin, base, perceived(obj)[0], a, TABLE_TOP_Z, ym.REST_POSE_RAD))
+        out[name] = (obj, base, plan_pick(kin, base, perceived(obj)[0], a, TABLE_TOP_Z, ym.REST_POSE_RAD))
     return out
 
 
@@ -216,7 +233,7 @@ def test_the_pick_motions_are_continuous_within_limits_and_clear_of_the_table(pi
     assert [m.gripper_m for m in plan.motions] == [ym.GRIPPER_OPEN_M] * 2 + [ym.GRIPPER_CLOSED_M] * 2
     # Outside the chassis, the open gripper's tip keeps above the table top by the margin.
     top_B = TABLE_TOP_Z - ym.BASE_HEIGHT_M
-    assert g.lowest_tip_outside_footprint_m(kin, plan.to_pre_grasp, step_s=0.01) >= top_B + 0.03
+    assert lowest_tip_outside_footprint_m(kin, plan.to_pre_grasp, step_s=0.01) >= top_B + 0.03
     # The approach is a straight line; the lift goes straight up (IK holds each sample within
     # a 1 mm box, the spline between them adds a little).
     X_WB = world_from_base(base.as_array())
@@ -231,7 +248,7 @@ def test_the_pick_motions_are_continuous_within_limits_and_clear_of_the_table(pi
     pitch = held[:, 1:4].sum(axis=1)
     assert pitch.max() - pitch.min() < math.radians(0.5)
     assert np.abs(held[:, 4]).max() < math.radians(0.5)
-    np.testing.assert_allclose(plan.to_carry.end_q, g.carry_configuration(kin), atol=1e-9)
+    np.testing.assert_allclose(plan.to_carry.end_q, carry_configuration(kin), atol=1e-9)
 
 
 def test_after_a_miss_the_retreat_backs_out_along_the_approach(picks):
@@ -248,9 +265,9 @@ def test_after_a_miss_the_retreat_backs_out_along_the_approach(picks):
 def test_the_base_may_stand_with_its_right_side_to_the_table(house, kin):
     obj = by_name(house, "blueCylinder")
     center = perceived(obj)[0]
-    a = g.approach_yaw(center, "cylinder", None, TABLE1)
-    base = g.base_pose_beside(TABLE1, center, a, side="right")
-    plan = g.plan_pick(kin, base, center, a, TABLE_TOP_Z, ym.REST_POSE_RAD)
+    a = approach_yaw(center, "cylinder", None, TABLE1)
+    base = base_pose_beside(TABLE1, center, a, side="right")
+    plan = plan_pick(kin, base, center, a, TABLE_TOP_Z, ym.REST_POSE_RAD)
     check_motions(plan.motions, ym.REST_POSE_RAD)
     assert plan.approach.end_q[0] == pytest.approx(-math.pi / 2, abs=0.02)
     X = world_from_base(base.as_array()) @ kin.tip_in_base(plan.approach.end_q)
@@ -258,9 +275,9 @@ def test_the_base_may_stand_with_its_right_side_to_the_table(house, kin):
 
 
 def test_the_carry_pose_holds_the_object_over_the_chassis(kin):
-    X = kin.tip_in_base(g.carry_configuration(kin))
+    X = kin.tip_in_base(carry_configuration(kin))
     x, y, z = X.translation()
-    assert abs(x) < g.CHASSIS_HALF_LENGTH_M - 0.1 and abs(y) < 1e-6
+    assert abs(x) < ym.CHASSIS_HALF_LENGTH_M - 0.1 and abs(y) < 1e-6
     assert z - 0.06 > 0.05 + 0.1  # a 0.12 m object's bottom, 0.1 m above the chassis top
     assert x + 0.035 < 0.23  # behind the camera casing and the lidar
 
@@ -268,8 +285,8 @@ def test_the_carry_pose_holds_the_object_over_the_chassis(kin):
 def test_a_pick_from_the_carry_pose_also_works(house, kin):
     obj = by_name(house, "redCylinder")
     base, a = standing_beside(obj)
-    plan = g.plan_pick(kin, base, perceived(obj)[0], a, TABLE_TOP_Z, g.carry_configuration(kin))
-    check_motions(plan.motions, g.carry_configuration(kin))
+    plan = plan_pick(kin, base, perceived(obj)[0], a, TABLE_TOP_Z, carry_configuration(kin))
+    check_motions(plan.motions, carry_configuration(kin))
 
 
 def test_a_base_standing_off_by_a_few_cm_still_picks(house, kin):
@@ -277,7 +294,7 @@ def test_a_base_standing_off_by_a_few_cm_still_picks(house, kin):
     base, a = standing_beside(obj)
     # 2 cm off both ways and turned 3 deg: the arm moves in along its own bearing to the object.
     pose = base.as_array() + [0.02, -0.02, math.radians(3.0)]
-    plan = g.plan_pick(kin, pose, perceived(obj)[0], a, TABLE_TOP_Z, ym.REST_POSE_RAD)
+    plan = plan_pick(kin, pose, perceived(obj)[0], a, TABLE_TOP_Z, ym.REST_POSE_RAD)
     X = world_from_base(pose) @ kin.tip_in_base(plan.approach.end_q)
     assert np.linalg.norm(X.translation() - plan.grasp_tip_W) < 1e-3
 
@@ -286,28 +303,29 @@ def test_objects_out_of_reach_raise(house, kin):
     obj = by_name(house, "redRectangle")
     center = perceived(obj)[0]
     base, a = standing_beside(obj)
-    too_far = g.base_pose_beside(TABLE1, center, a, reach_m=0.60, min_clearance_m=-1.0)
+    too_far = base_pose_beside(TABLE1, center, a, reach_m=0.60, min_clearance_m=-1.0)
     with pytest.raises(IkFailure, match="no arm configuration"):
-        g.plan_pick(kin, too_far, center, a, TABLE_TOP_Z, ym.REST_POSE_RAD)
+        plan_pick(kin, too_far, center, a, TABLE_TOP_Z, ym.REST_POSE_RAD)
     beside_wrong = base.as_array() + [0.15 * math.cos(base.yaw_rad), 0.15 * math.sin(base.yaw_rad), 0.0]
-    with pytest.raises(g.PlanFailure, match="stand elsewhere"):
-        g.plan_pick(kin, beside_wrong, center, a, TABLE_TOP_Z, ym.REST_POSE_RAD)
-    assert issubclass(g.PlanFailure, IkFailure) and g.IkFailure is IkFailure  # one except catches both
+    # Each pose would solve, but the arm can only move in along its own bearing, off the one
+    # asked for: the same IkFailure the grasp controller catches.
+    with pytest.raises(IkFailure, match="stand elsewhere"):
+        plan_pick(kin, beside_wrong, center, a, TABLE_TOP_Z, ym.REST_POSE_RAD)
 
 
 # ---------------------------------------------------------------- the place plans and spots
 
 
 def test_place_spots_are_on_the_table_apart_and_reachable():
-    spots = g.place_spots(TARGET_TABLE, 5)
+    spots = place_spots(TARGET_TABLE, 5)
     assert spots.shape == (5, 2)
-    np.testing.assert_allclose(np.hypot(*(spots - TARGET_TABLE).T), g.PLACE_RADIUS_M)
+    np.testing.assert_allclose(np.hypot(*(spots - TARGET_TABLE).T), PLACE_RADIUS_M)
     apart = np.linalg.norm(spots[:, None] - spots[None], axis=2)[np.triu_indices(5, 1)]
     assert apart.min() > 0.071 + 0.02  # two 0.05 m boxes' footprints, turned any way, and 2 cm
     for spot in spots:
-        a = g.approach_yaw(spot, "cylinder", None, TARGET_TABLE)
-        g.base_pose_beside(TARGET_TABLE, spot, a)  # raises if the chassis would be too close
-    assert g.place_spots(TARGET_TABLE, 1, first_bearing_rad=1.0)[0] == pytest.approx(
+        a = approach_yaw(spot, "cylinder", None, TARGET_TABLE)
+        base_pose_beside(TARGET_TABLE, spot, a)  # raises if the chassis would be too close
+    assert place_spots(TARGET_TABLE, 1, first_bearing_rad=1.0)[0] == pytest.approx(
         TARGET_TABLE + 0.3 * np.array([math.cos(1.0), math.sin(1.0)]))
 
 
@@ -319,17 +337,17 @@ def test_place_spots_are_on_the_table_apart_and_reachable():
 ])
 def test_place_spots_that_cannot_work_are_refused(kwargs, match):
     with pytest.raises(ValueError, match=match):
-        g.place_spots(TARGET_TABLE, **kwargs)
+        place_spots(TARGET_TABLE, **kwargs)
 
 
 @pytest.mark.parametrize("height_m", [0.06, 0.12])
 def test_the_place_plans_lower_the_object_to_5_mm_above_the_top(kin, height_m):
-    carry = g.carry_configuration(kin)
-    for spot in g.place_spots(TARGET_TABLE, 5):
-        a = g.approach_yaw(spot, "cylinder", None, TARGET_TABLE)
-        base = g.base_pose_beside(TARGET_TABLE, spot, a)
+    carry = carry_configuration(kin)
+    for spot in place_spots(TARGET_TABLE, 5):
+        a = approach_yaw(spot, "cylinder", None, TARGET_TABLE)
+        base = base_pose_beside(TARGET_TABLE, spot, a)
         center = np.array([*spot, TABLE_TOP_Z + height_m / 2])
-        plan = g.plan_place(kin, base, center, a, TABLE_TOP_Z, carry)
+        plan = plan_place(kin, base, center, a, TABLE_TOP_Z, carry)
         check_motions(plan.motions, carry)
         assert [m.gripper_m for m in plan.motions] == [ym.GRIPPER_CLOSED_M] * 2 + [ym.GRIPPER_OPEN_M] * 2
         X_WB = world_from_base(base.as_array())
@@ -344,7 +362,7 @@ def test_the_place_plans_lower_the_object_to_5_mm_above_the_top(kin, height_m):
         assert out - tip == pytest.approx(-0.08 * plan.approach_W + [0, 0, 0.05], abs=1.5e-3)
         np.testing.assert_allclose(plan.to_rest.end_q, ym.REST_POSE_RAD, atol=1e-12)
         # Told how the object is held, the plan puts it down the same.
-        told = g.plan_place(kin, base, center, a, TABLE_TOP_Z, carry, grasp_offset_z_m=hang - height_m / 2)
+        told = plan_place(kin, base, center, a, TABLE_TOP_Z, carry, grasp_offset_z_m=hang - height_m / 2)
         np.testing.assert_allclose(told.lower.end_q, plan.lower.end_q, atol=1e-6)
         held = np.array([m.arm_at(t) for m in plan.motions[:2] for t in np.linspace(0, m.duration_s, 50)])
         pitch = held[:, 1:4].sum(axis=1)
@@ -366,35 +384,16 @@ def test_the_place_plans_lower_the_object_to_5_mm_above_the_top(kin, height_m):
     (15.0, 30, "missed"),
 ])
 def test_grasp_check(opening_mm, width_mm, expected):
-    assert g.grasp_check(opening_mm / 1e3, width_mm / 1e3) == expected
+    assert grasp_check(opening_mm / 1e3, width_mm / 1e3) == expected
 
 
 def test_an_empty_closed_gripper_reads_under_the_held_minimum():
-    assert 0.0 < g.HELD_MIN_OPENING_M < 0.03 - 0.005
+    assert 0.0 < HELD_MIN_OPENING_M < 0.03 - 0.005
 
 
 def test_grasp_check_refuses_an_object_wider_than_the_gripper():
     with pytest.raises(ValueError, match="object_width_m"):
-        g.grasp_check(0.05, 0.08)
-
-
-# ---------------------------------------------------------------- planning speed
-
-
-def test_planning_is_fast(house, kin):
-    obj = by_name(house, "redRectangle")
-    base, a = standing_beside(obj)
-    spot = g.place_spots(TARGET_TABLE, 5)[0]
-    a_place = g.approach_yaw(spot, "cylinder", None, TARGET_TABLE)
-    place_base = g.base_pose_beside(TARGET_TABLE, spot, a_place)
-    kin.solve_times_s.clear()
-    start = time.perf_counter()
-    pick = g.plan_pick(kin, base, perceived(obj)[0], a, TABLE_TOP_Z, ym.REST_POSE_RAD)
-    g.plan_place(kin, place_base, [*spot, TABLE_TOP_Z + 0.03], a_place, TABLE_TOP_Z, pick.to_carry.end_q)
-    elapsed = time.perf_counter() - start
-    print(f"\npick + place plan: {elapsed * 1e3:.0f} ms, {len(kin.solve_times_s)} IK solves, "
-          f"median {np.median(kin.solve_times_s) * 1e3:.2f} ms, max {np.max(kin.solve_times_s) * 1e3:.1f} ms")
-    assert elapsed < 1.0
+        grasp_check(0.05, 0.08)
 
 
 # ---------------------------------------------------------------- a pick played in simulation
@@ -408,7 +407,6 @@ class PickRun:
     close_wait_s = 1.0
 
     def __init__(self, name="redRectangle"):
-        start = time.perf_counter()
         scenario = load_scenario("house_2022")
         scripted.stand_beside(scenario, name)
         builder = DiagramBuilder()
@@ -426,12 +424,11 @@ class PickRun:
         center, shape, yaw = perceived(obj)
         pose = pose_port.Eval(sim.station_context).copy()
         kin = YoubotKinematics()
-        a = g.approach_yaw(center, shape, yaw, TABLE1)
-        self.plan = g.plan_pick(kin, pose, center, a, TABLE_TOP_Z, measured.Eval(sim.station_context).copy())
+        a = approach_yaw(center, shape, yaw, TABLE1)
+        self.plan = plan_pick(kin, pose, center, a, TABLE_TOP_Z, measured.Eval(sim.station_context).copy())
         self.log = []
         self.start_z = self.body.EvalPoseInWorld(context).translation()[2]
 
-        walls = time.perf_counter()
         to_pre_grasp, approach, lift, to_carry = self.plan.motions
         self.play(to_pre_grasp)
         self.play(approach)
@@ -452,8 +449,6 @@ class PickRun:
         self.in_tip_end = self.object_in_tip()
         self.z_end = self.object_z()
         self.opening_end = self.opening()
-        self.sim_wall_s = time.perf_counter() - walls
-        self.wall_s = time.perf_counter() - start
 
     def object_in_tip(self):
         c = self.sim.plant_context
@@ -499,10 +494,9 @@ def test_the_grasp_holds_after_the_close_wait(pick_run):
     run = pick_run
     still = run.fingers_still_after_s()
     print(f"\nclosed: opening {run.opening_closed * 1e3:.1f} mm, fingers still {still:.2f} s after the "
-          f"close command; build + plan + run {run.wall_s:.1f} s wall, simulation {run.sim_wall_s:.1f} s "
-          f"for {run.sim.time:.1f} s simulated")
+          f"close command")
     assert still < run.close_wait_s
-    assert g.grasp_check(run.opening_closed, 0.05) == "held"
+    assert grasp_check(run.opening_closed, 0.05) == "held"
 
 
 def test_the_object_is_carried_above_the_chassis_upright(pick_run):
@@ -511,7 +505,7 @@ def test_the_object_is_carried_above_the_chassis_upright(pick_run):
     assert run.z_carried > TABLE_TOP_Z + 0.1
     X_WO = run.body.EvalPoseInWorld(run.sim.plant_context)
     assert X_WO.rotation().col(2)[2] > math.cos(math.radians(2.0))  # upright
-    assert g.grasp_check(run.opening_carried, 0.05) == "held"
+    assert grasp_check(run.opening_carried, 0.05) == "held"
 
 
 def test_the_object_stays_in_the_gripper_while_the_base_drives(pick_run):
@@ -523,4 +517,4 @@ def test_the_object_stays_in_the_gripper_while_the_base_drives(pick_run):
     assert np.hypot(*run.base_moved[:2]) > 0.4 and abs(run.base_moved[2]) > 0.4
     assert slip_end < 3e-3
     assert abs(run.z_end - run.z_carried) < 3e-3
-    assert g.grasp_check(run.opening_end, 0.05) == "held"
+    assert grasp_check(run.opening_end, 0.05) == "held"

@@ -20,10 +20,11 @@ import numpy as np
 
 from youbot_drake import ticks
 from youbot_drake import youbot_model as ym
-from youbot_drake.autonomy.manipulation import grasping
+from youbot_drake.autonomy.manipulation import base_placement
+from youbot_drake.autonomy.manipulation.base_placement import BasePose, base_pose_beside
 from youbot_drake.autonomy.manipulation.grasp_controller import GraspController, GraspRequest
-from youbot_drake.autonomy.manipulation.grasping import BasePose, base_pose_beside
 from youbot_drake.autonomy.manipulation.kinematics import YoubotKinematics
+from youbot_drake.autonomy.manipulation.pick_and_place import PickPlan, plan_pick
 
 
 def scripted_motion(t: float):
@@ -43,10 +44,10 @@ def scripted_motion(t: float):
 
 
 def approach_yaw(obj, table_xy) -> float:
-    """`grasping.approach_yaw` for a scenario object, from its ground truth: a box that does
+    """`base_placement.approach_yaw` for a scenario object, from its ground truth: a box that does
     not stand upright has no yaw to approach along (the table's centre it is)."""
     upright = abs(obj.rpy_deg[0]) <= 1 and abs(obj.rpy_deg[1]) <= 1
-    return grasping.approach_yaw(obj.xyz_m, obj.shape, math.radians(obj.rpy_deg[2]) if upright else None, table_xy)
+    return base_placement.approach_yaw(obj.xyz_m, obj.shape, math.radians(obj.rpy_deg[2]) if upright else None, table_xy)
 
 
 def _object_and_table(scenario, object_name: str):
@@ -108,7 +109,7 @@ class GraspRecord:
     request: GraspRequest
     stage_start_s: dict
     end_s: float
-    plan: grasping.PickPlan
+    plan: PickPlan
     times_s: np.ndarray
     object_in_tip_m: np.ndarray
     opening_m: np.ndarray
@@ -219,8 +220,8 @@ def run_grasp(object_name: str, scenario=None, time_step_s: float | None = None,
     base_start = start_pose[:2]
     request = pick_request(scenario, object_name, start_pose)
     start_arm = station.GetOutputPort("youbot.arm_position_measured").Eval(sim.station_context).copy()
-    plan = grasping.plan_pick(kinematics, np.array(request.base_pose), np.array(request.target_xyz),
-                              request.approach_yaw_rad, request.table_top_z_m, start_arm)
+    plan = plan_pick(kinematics, np.array(request.base_pose), np.array(request.target_xyz),
+                     request.approach_yaw_rad, request.table_top_z_m, start_arm)
     kinematics.solve_times_s.clear()  # from here on, the controller's own solves
     controller.GetInputPort("request").FixValue(controller_context, request)
     log = {k: [] for k in ("t", "in_tip", "opening", "z", "on_house")}

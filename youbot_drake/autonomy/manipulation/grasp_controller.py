@@ -28,23 +28,19 @@ import time
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
-from pydrake.trajectories import PiecewisePolynomial
 
 from youbot_drake import ticks
 from youbot_drake import youbot_model as ym
-from youbot_drake.autonomy.manipulation.grasping import (
+from youbot_drake.autonomy.manipulation.arm_motion import ArmMotion, MotionTiming, join, joint_move
+from youbot_drake.autonomy.manipulation.kinematics import IkFailure, YoubotKinematics
+from youbot_drake.autonomy.manipulation.pick_and_place import (
     HELD_MIN_OPENING_M,
     CarryPose,
-    MotionTiming,
     SideGrasp,
-    _joint_move,
-    _join,
-    _motion,
     grasp_check,
     plan_pick,
     plan_place,
 )
-from youbot_drake.autonomy.manipulation.kinematics import IkFailure, YoubotKinematics
 
 KINDS = ("none", "pick", "place", "rest")
 STATES = ("idle", "busy", "held", "missed", "placed", "at_rest", "failed")
@@ -169,13 +165,13 @@ def start_job(request: GraspRequest, t: float, job: Job, arm_measured, arm_comma
         if request.kind == "pick":
             plan = plan_pick(kin, np.array(request.base_pose), np.array(request.target_xyz), request.approach_yaw_rad,
                              request.table_top_z_m, arm_measured, s.grasp, s.carry, s.timing)
-            motions = {"reach": _join([plan.to_pre_grasp.arm, plan.approach.arm]), "back_out": plan.retreat.arm,
-                       "lift": _join([plan.lift.arm, plan.to_carry.arm])}
+            motions = {"reach": join([plan.to_pre_grasp.arm, plan.approach.arm]), "back_out": plan.retreat.arm,
+                       "lift": join([plan.lift.arm, plan.to_carry.arm])}
             new = Job(stage="reach", motions=motions, grasp_offset_z_m=plan.grasp_offset_z_m, **common)
         elif request.kind == "place":
             plan = plan_place(kin, np.array(request.base_pose), np.array(request.target_xyz), request.approach_yaw_rad,
-                              request.table_top_z_m, arm_measured, job.grasp_offset_z_m, s.grasp, s.timing)
-            motions = {"lower": _join([plan.to_pre_place.arm, plan.lower.arm]), "retreat": plan.retreat.arm,
+                              request.table_top_z_m, arm_measured, job.grasp_offset_z_m, s.grasp, s.carry, s.timing)
+            motions = {"lower": join([plan.to_pre_place.arm, plan.lower.arm]), "retreat": plan.retreat.arm,
                        "to_rest": plan.to_rest.arm}
             new = Job(stage="lower", motions=motions, grasp_offset_z_m=job.grasp_offset_z_m, **common)
         else:
@@ -183,8 +179,8 @@ def start_job(request: GraspRequest, t: float, job: Job, arm_measured, arm_comma
                 to_rest = job.motions["to_rest"]  # from where the place's retreat left the arm
             else:
                 q = np.asarray(arm_command, dtype=float)
-                to_rest = _motion("to_rest", [_joint_move(q, ym.REST_POSE_RAD, s.timing)], q,
-                                  ym.GRIPPER_OPEN_M, s.timing).arm
+                to_rest = ArmMotion.joined("to_rest", [joint_move(q, ym.REST_POSE_RAD, s.timing)], q,
+                                           ym.GRIPPER_OPEN_M, s.timing).arm
             new = Job(stage="to_rest", motions={"to_rest": to_rest}, grasp_offset_z_m=job.grasp_offset_z_m, **common)
     except IkFailure as e:
         return (Job(stage="done", grasp_offset_z_m=job.grasp_offset_z_m, **common),

@@ -1,0 +1,324 @@
+"""The side grasp's pick and place plans: where the gripper closes on an upright object and
+puts it down, the carry and tuck poses, the arm motions of each, and the check that a grasp
+holds (from the fingers' measured opening).
+
+Inputs are what the robot knows: perceived values (an object's centre, a table top's height)
+and its estimated base pose; geometry is in the world frame W with the base pose explicit, or
+in the base frame B (kinematics.py).
+
+The side grasp (kept from the scripted grasp that works in simulation): the gripper moves in
+horizontally, pitched down 20 deg, with the fingers closing horizontally across the
+approach; the tip (the pads' centre) closes on the object's centre, raised if need be to
+stay 0.035 m above the table top; the arm base stands 0.44 m from the object and the base
+turns side-on, so J0 works near +/-90 deg (base_placement.py).
+
+A pick is four `ArmMotion`s played one after the other (the grasp controller closes the
+gripper and checks between the second and the third): `to_pre_grasp` (joint space, open),
+`approach` (a straight line to the grasp point), `lift` (straight up), `to_carry`. A place is
+four more: `to_pre_place`, `lower` (the gripper then opens), `retreat`, `to_rest`.
+
+Every joint-space move goes through the "tuck": the carry pose turned to the move's J0, the
+tip 0.25 m out from the J0 axis and 0.25 m above the base frame (`CarryPose`). The arm
+only ever crosses a table's edge in the vertical plane of the approach, where nothing stands
+between the robot and the object; it swings about J0 only near the chassis. J1 + J2 + J3
+is the same (110 deg, the approach's pitch) at the tuck, the carry pose and every grasp and
+place pose, and a straight line in joint space keeps a sum constant: a held object stays
+upright through every move.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import math
+
+import numpy as np
+
+from youbot_drake import planar
+from youbot_drake import youbot_model as ym
+from youbot_drake.autonomy.manipulation.arm_motion import (
+    ArmMotion,
+    MotionTiming,
+    PlanFailure,
+    check_clear,
+    join,
+    joint_path,
+    tip_line,
+)
+from youbot_drake.autonomy.manipulation.base_placement import BasePose
+from youbot_drake.autonomy.manipulation.kinematics import YoubotKinematics, world_from_base
+
+
+@dc.dataclass(frozen=True)
+class SideGrasp:
+    """The gripper's path: it approaches horizontally, pitched down a little, in a straight
+    line of `approach_m` to the grasp point, then lifts straight up `lift_m`; a place lowers
+    the object `lower_m` to `place_gap_m` above the top, and retreats back along the approach
+    (`approach_m`), then up `retreat_up_m`."""
+
+    # Pitching the approach down lifts the wrist and palm clear of the table top.
+    pitch_down_rad: float = math.radians(20.0)
+    approach_m: float = 0.08
+    lift_m: float = 0.10
+    # The tip (the pads' centre) stays this far above the table top at least (m), so the
+    # pads and the palm below it clear the table.
+    min_height_above_table_m: float = 0.035
+    lower_m: float = 0.10
+    place_gap_m: float = 0.005
+    retreat_up_m: float = 0.05
+    # Outside the chassis' footprint, the tip of an empty gripper (or the bottom of a held
+    # object) stays this far above the table top along every joint-space move (m).
+    clearance_m: float = 0.03
+    # The arm moves in along the bearing from its J0 axis; it may differ this much (rad) from
+    # the approach asked for (a base standing a little off), more is an error.
+    max_yaw_error_rad: float = math.radians(10.0)
+
+
+@dc.dataclass(frozen=True)
+class CarryPose:
+    """Where the gripper holds an object while the base drives: the tip `reach_m` ahead of
+    the J0 axis (J0 = 0) and `height_m` above the base frame, the approach pitched down as
+    in the grasp so the object stays upright.
+
+    With the defaults the tip is at x = 0.084 m in the base frame, over the chassis' front
+    half: a held object (up to 0.12 m tall, 0.05 m wide) stays inside the footprint, its
+    bottom at least 0.14 m above the chassis top, above the lidar's scan plane and behind the
+    camera (x = 0.25 m), so neither sensor sees it. The same pose turned to a move's J0 is the
+    tuck every joint-space move goes through: turned to the side (J0 = +/-90 deg) the tip is
+    0.06 m beyond the chassis' side and short of the table's edge by 0.09 m or more (the edge
+    is 0.44 m less the object's distance inside it from the J0 axis: table 1's objects stand
+    0.04-0.09 m inside, the place spots 0.10 m), so the arm turns clear of the objects
+    standing on the table. Why not nearer the J0 axis: a tip 0.20 m out needs the upper arm
+    leaning back 66 deg (1.6 rad from the grasp poses); at 0.25 m the joints travel 1.2 rad
+    at most to or from the pre-grasp and lifted poses."""
+
+    reach_m: float = 0.25
+    height_m: float = 0.25
+
+
+@dc.dataclass
+class PickPlan:
+    """A pick's motions in playing order (`motions`); the grasp controller closes the gripper (and
+    waits, and checks with `grasp_check`) between `approach` and `lift`. If the check says
+    "missed", open and play `retreat` instead (the approach backwards, open: the arm ends at
+    the pre-grasp pose) and plan again. Kept for the record and for `plan_place`: the grasp
+    point and the approach direction (world frame), and how far the tip closed above the
+    object's centre (`grasp_offset_z_m`, m)."""
+
+    to_pre_grasp: ArmMotion
+    approach: ArmMotion
+    lift: ArmMotion
+    to_carry: ArmMotion
+    retreat: ArmMotion
+    grasp_tip_W: np.ndarray
+    approach_W: np.ndarray
+    grasp_offset_z_m: float
+
+    @property
+    def motions(self) -> tuple[ArmMotion, ...]:
+        return (self.to_pre_grasp, self.approach, self.lift, self.to_carry)
+
+
+@dc.dataclass
+class PlacePlan:
+    """A place's motions in playing order; the grasp controller opens the gripper (and waits) between
+    `lower` and `retreat`."""
+
+    to_pre_place: ArmMotion
+    lower: ArmMotion
+    retreat: ArmMotion
+    to_rest: ArmMotion
+    place_tip_W: np.ndarray
+    approach_W: np.ndarray
+
+    @property
+    def motions(self) -> tuple[ArmMotion, ...]:
+        return (self.to_pre_place, self.lower, self.retreat, self.to_rest)
+
+
+def approach_direction(yaw_rad: float, pitch_down_rad: float) -> np.ndarray:
+    """The unit vector of a horizontal bearing `yaw_rad` pitched down by `pitch_down_rad`."""
+    return np.array([*planar.rotate([math.cos(pitch_down_rad), 0.0], yaw_rad), -math.sin(pitch_down_rad)])
+
+
+class _Frames:
+    """A base pose's world <-> base conversions and the grasp's directions in both frames.
+
+    A 5-joint arm moves in on a point only along the horizontal bearing from its J0 axis to
+    it, so that bearing is the approach; it must agree with the approach wanted within
+    `grasp.max_yaw_error_rad` (the base stood where it meant to, near enough).
+    """
+
+    def __init__(self, base_pose_xyyaw, target_W, approach_yaw_W: float, grasp: SideGrasp, what: str):
+        pose = base_pose_xyyaw.as_array() if isinstance(base_pose_xyyaw, BasePose) else base_pose_xyyaw
+        self.X_WB = world_from_base(pose)
+        self.X_BW = self.X_WB.inverse()
+        arm_base = BasePose(*(float(v) for v in pose)).arm_base_xy()
+        to_target = np.asarray(target_W, dtype=float)[:2] - arm_base
+        a = math.atan2(to_target[1], to_target[0])
+        error = math.remainder(a - approach_yaw_W, 2 * math.pi)
+        if abs(error) > grasp.max_yaw_error_rad:
+            raise PlanFailure(f"{what}: from the arm base at {np.round(arm_base, 3).tolist()} the arm can only "
+                              f"move in at yaw {math.degrees(a):.1f} deg, {math.degrees(error):+.1f} deg off the "
+                              f"approach wanted ({math.degrees(approach_yaw_W):.1f} deg): stand elsewhere")
+        self.approach_yaw_W = a
+        self.approach_W = approach_direction(a, grasp.pitch_down_rad)
+        # Horizontal, across the approach, on its left: the tip's y with the arm leaning out.
+        self.fingers_W = np.array([*planar.rotate([0.0, 1.0], a), 0.0])
+        self.approach_B = self.X_BW.rotation() @ self.approach_W
+        self.fingers_B = self.X_BW.rotation() @ self.fingers_W
+
+    def point_B(self, p_W) -> np.ndarray:
+        return self.X_BW @ np.asarray(p_W, dtype=float)
+
+    def height_B(self, z_W: float) -> float:
+        return float(z_W - self.X_WB.translation()[2])
+
+
+def tip_height_for(center_z_W: float, table_top_z: float, grasp: SideGrasp = SideGrasp()) -> float:
+    """Where the tip closes on an upright object (world z): its centre, raised if need be to
+    keep the gripper clear of the table top."""
+    return max(float(center_z_W), table_top_z + grasp.min_height_above_table_m)
+
+
+def tuck_configuration(kin: YoubotKinematics, j0_rad: float, carry: CarryPose = CarryPose(),
+                       grasp: SideGrasp = SideGrasp()) -> np.ndarray:
+    """The carry pose turned to J0 = `j0_rad`: the tip `carry.reach_m` out from the J0 axis,
+    `carry.height_m` above the base frame, approach pitched down as in the grasp (elbow up)."""
+    x0 = kin.arm_base_in_base[0]
+    q = kin.solve([x0 + carry.reach_m, 0.0, carry.height_m], approach_direction(0.0, grasp.pitch_down_rad),
+                  [0.0, 1.0, 0.0], seed_q=[0.0, -0.5, 1.8, 0.8, 0.0])
+    q[0] = j0_rad  # J0 turns the whole arm about the vertical: the rest of the pose holds
+    return q
+
+
+def carry_configuration(kin: YoubotKinematics, carry: CarryPose = CarryPose(),
+                        grasp: SideGrasp = SideGrasp()) -> np.ndarray:
+    """The arm angles (rad) of the carry pose (J0 = 0)."""
+    return tuck_configuration(kin, 0.0, carry, grasp)
+
+
+def plan_pick(kin: YoubotKinematics, base_pose_xyyaw, object_center_W, approach_yaw_W: float,
+              table_top_z: float, start_q, grasp: SideGrasp = SideGrasp(), carry: CarryPose = CarryPose(),
+              timing: MotionTiming = MotionTiming()) -> PickPlan:
+    """The side grasp of an upright object, from the arm's current angles `start_q`.
+
+    Inputs are the robot's estimates: its base pose (x, y, yaw; a BasePose will do), the
+    object's centre (world, m), the approach's yaw (`approach_yaw`), the table top's height.
+    The arm moves in along the bearing from its J0 axis to the object, which must be within
+    `grasp.max_yaw_error_rad` of `approach_yaw_W` (PlanFailure otherwise), and reaches
+    objects 0.40-0.48 m from that axis (`base_pose_beside` puts them at 0.44 m).
+    - to_pre_grasp: joint space through the tuck (up over the chassis first, turn there, then
+      out in the approach's plane) to `approach_m` back along the approach; open.
+    - approach: the tip in a straight line to the grasp point; open.
+    - lift: straight up `lift_m`; closed (the gripper closes before it).
+    - to_carry: back in to the tuck at the same J0, then turn to the carry pose; closed.
+    - retreat (after a missed grasp, instead of lift): the approach backwards; open.
+    Raises IkFailure if a pose is out of reach (the base stands wrong), PlanFailure if a
+    joint-space move would come too low outside the chassis.
+    """
+    f = _Frames(base_pose_xyyaw, object_center_W, approach_yaw_W, grasp, "pick")
+    cx, cy, cz = (float(v) for v in object_center_W)
+    grasp_W = np.array([cx, cy, tip_height_for(cz, table_top_z, grasp)])
+    pre_W = grasp_W - grasp.approach_m * f.approach_W
+    lifted_W = grasp_W + [0.0, 0.0, grasp.lift_m]
+    grasp_B, pre_B, lifted_B = f.point_B(grasp_W), f.point_B(pre_W), f.point_B(lifted_W)
+
+    q_pre = kin.solve(pre_B, f.approach_B, f.fingers_B)
+    start_q = np.asarray(start_q, dtype=float)
+    to_pre = joint_path([start_q, tuck_configuration(kin, start_q[0], carry, grasp),
+                         tuck_configuration(kin, q_pre[0], carry, grasp), q_pre], timing)
+    to_pre_grasp = ArmMotion.joined("to_pre_grasp", to_pre, start_q, ym.GRIPPER_OPEN_M, timing)
+    in_arm, q_grasp = tip_line(kin, pre_B, grasp_B, f.approach_B, f.fingers_B, q_pre, timing)
+    approach = ArmMotion("approach", in_arm, ym.GRIPPER_OPEN_M)
+    out_arm = in_arm.Clone()
+    out_arm.ReverseTime()
+    out_arm.shiftRight(in_arm.end_time())
+    retreat = ArmMotion("retreat", out_arm, ym.GRIPPER_OPEN_M)
+    up_arm, q_lifted = tip_line(kin, grasp_B, lifted_B, f.approach_B, f.fingers_B, q_grasp, timing)
+    lift = ArmMotion("lift", up_arm, ym.GRIPPER_CLOSED_M)
+    to_carry_path = joint_path([q_lifted, tuck_configuration(kin, q_lifted[0], carry, grasp),
+                                carry_configuration(kin, carry, grasp)], timing)
+    to_carry = ArmMotion.joined("to_carry", to_carry_path, q_lifted, ym.GRIPPER_CLOSED_M, timing)
+
+    top_B = f.height_B(table_top_z)
+    check_clear(kin, to_pre_grasp, top_B + grasp.clearance_m, "the tip")
+    hang = grasp_W[2] - table_top_z  # from the tip down to the object's bottom
+    check_clear(kin, to_carry, top_B + hang + grasp.clearance_m, "the object's bottom")
+    return PickPlan(to_pre_grasp, approach, lift, to_carry, retreat, grasp_W, f.approach_W, float(grasp_W[2] - cz))
+
+
+def plan_place(kin: YoubotKinematics, base_pose_xyyaw, place_center_W, approach_yaw_W: float,
+               table_top_z: float, start_q, grasp_offset_z_m: float | None = None,
+               grasp: SideGrasp = SideGrasp(), carry: CarryPose = CarryPose(),
+               timing: MotionTiming = MotionTiming()) -> PlacePlan:
+    """Putting a held object down upright with its centre at `place_center_W` (world, m: the
+    spot's x, y and the table top plus half the object's height), from the arm's current
+    angles `start_q` (the carry pose, usually). The object is held `grasp_offset_z_m` below
+    the tip (PickPlan.grasp_offset_z_m; None: as plan_pick grasps, the tip at its centre or
+    raised to `min_height_above_table_m` over its bottom).
+    - to_pre_place: joint space through the tuck to `lower_m` above the place pose; closed.
+    - lower: straight down until the object's bottom is `place_gap_m` above the top; closed.
+    - retreat: back out along the approach `approach_m`, then up `retreat_up_m`; open (the
+      gripper opens before it).
+    - to_rest: joint space through the tuck to ym.REST_POSE_RAD; open.
+    Raises IkFailure or PlanFailure as `plan_pick` does.
+    """
+    f = _Frames(base_pose_xyyaw, place_center_W, approach_yaw_W, grasp, "place")
+    px, py, pz = (float(v) for v in place_center_W)
+    tip_z = tip_height_for(pz, table_top_z, grasp) if grasp_offset_z_m is None else pz + grasp_offset_z_m
+    placed_W = np.array([px, py, tip_z + grasp.place_gap_m])
+    above_W = placed_W + [0.0, 0.0, grasp.lower_m]
+    back_W = placed_W - grasp.approach_m * f.approach_W
+    out_W = back_W + [0.0, 0.0, grasp.retreat_up_m]
+    above_B, placed_B, back_B, out_B = (f.point_B(p) for p in (above_W, placed_W, back_W, out_W))
+
+    q_above = kin.solve(above_B, f.approach_B, f.fingers_B)
+    start_q = np.asarray(start_q, dtype=float)
+    to_pre = joint_path([start_q, tuck_configuration(kin, start_q[0], carry, grasp),
+                         tuck_configuration(kin, q_above[0], carry, grasp), q_above], timing)
+    to_pre_place = ArmMotion.joined("to_pre_place", to_pre, start_q, ym.GRIPPER_CLOSED_M, timing)
+    down_arm, q_placed = tip_line(kin, above_B, placed_B, f.approach_B, f.fingers_B, q_above, timing)
+    lower = ArmMotion("lower", down_arm, ym.GRIPPER_CLOSED_M)
+    back_arm, q_back = tip_line(kin, placed_B, back_B, f.approach_B, f.fingers_B, q_placed, timing)
+    up_arm, q_out = tip_line(kin, back_B, out_B, f.approach_B, f.fingers_B, q_back, timing)
+    retreat = ArmMotion("retreat", join([back_arm, up_arm]), ym.GRIPPER_OPEN_M)
+    rest = np.array(ym.REST_POSE_RAD)
+    to_rest_path = joint_path([q_out, tuck_configuration(kin, q_out[0], carry, grasp),
+                               tuck_configuration(kin, 0.0, carry, grasp), rest], timing)
+    to_rest = ArmMotion.joined("to_rest", to_rest_path, q_out, ym.GRIPPER_OPEN_M, timing)
+
+    top_B = f.height_B(table_top_z)
+    hang = placed_W[2] - grasp.place_gap_m - table_top_z  # from the tip down to the object's bottom
+    check_clear(kin, to_pre_place, top_B + hang + grasp.clearance_m, "the object's bottom")
+    check_clear(kin, to_rest, top_B + grasp.clearance_m, "the tip")
+    return PlacePlan(to_pre_place, lower, retreat, to_rest, placed_W, f.approach_W)
+
+
+# Pads: compliant hydroelastic boxes squeezed with 20 N (the fingers' effort limit); on table 1's
+# 0.05 m objects the held opening reads 49.1 mm (boxes) and 47.4-47.5 mm (cylinders: the pads
+# sink further into a line contact), measured. With nothing between them the fingers close to
+# GRIPPER_CLOSED_M (0). Below width - SQUEEZE_ALLOWANCE_M they closed past the object.
+SQUEEZE_ALLOWANCE_M = 0.010
+# Within this of GRIPPER_OPEN_M the fingers never closed (blocked, or not told to close).
+STILL_OPEN_M = 0.002
+# Whatever the object: a closed gripper reading less than this holds nothing (an object slipped
+# out while lifted or carried). The narrowest object meant for this gripper is 0.03 m wide.
+HELD_MIN_OPENING_M = 0.03 - SQUEEZE_ALLOWANCE_M
+
+
+def grasp_check(opening_measured_m: float, object_width_m: float,
+                squeeze_allowance_m: float = SQUEEZE_ALLOWANCE_M) -> str:
+    """"held" or "missed", from the measured opening between the pads once the fingers have
+    stopped (wait for them: GraspSettings.close_s) and the object's width across the fingers.
+
+    "missed": the fingers closed past the object (the opening is under the width by more
+    than the pads' squeeze, `squeeze_allowance_m`), or they are still fully open.
+    """
+    if not 0.0 < object_width_m < ym.GRIPPER_OPEN_M:
+        raise ValueError(f"grasp_check: object_width_m: expected a width between 0 and the gripper's "
+                         f"{ym.GRIPPER_OPEN_M} m opening, got {object_width_m}")
+    if opening_measured_m < object_width_m - squeeze_allowance_m:
+        return "missed"
+    if opening_measured_m > ym.GRIPPER_OPEN_M - STILL_OPEN_M:
+        return "missed"
+    return "held"
