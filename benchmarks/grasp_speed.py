@@ -6,12 +6,13 @@ Each run builds the station with the youBot beside table 1 and a GraspController
 and runs youbot_drake/scripted.py's pick (the controller plans it, then reaches, closes,
 lifts 10 cm and moves into the carry pose) and a 5 s hold there: about 19.5 s simulated. The
 real-time factor is simulated time over the wall time of the simulation (the build is left
-out; the plan's IK solves, made inside the controller's first tick, are in it and reported
-apart). Each configuration runs several times; the report gives the median and the spread,
+out; the controller's planning, inside its first tick, is in it). Each configuration runs
+several times; the report gives the median and the spread,
 and the slip of the object in the gripper_tip frame from grasp closed to the top of the
 straight lift (`slip_lift_mm`) and to the end of the hold in the carry pose (`slip_mm`; the
 swing into the carry pose shifts the object in the pads by about a millimetre).
-Last, the wall time of planning a pick and a place alone (`plan_times`).
+Last, the wall time of planning a pick and a place alone, and of each IK solve in them
+(`plan_times`).
 """
 
 import argparse
@@ -39,7 +40,6 @@ CONFIGS = {
 
 def one_run(object_name: str, sleep_objects: bool = True, time_step_s: float | None = None) -> dict:
     record = run_grasp(object_name, time_step_s=time_step_s, sleep_objects=sleep_objects)
-    solves = record.ik_solve_times_s
     return {
         "simulated_s": float(record.times_s[-1] - record.times_s[0]),
         "wall_time_s": record.wall_time_s,
@@ -48,9 +48,6 @@ def one_run(object_name: str, sleep_objects: bool = True, time_step_s: float | N
         "slip_mm": record.slip_m() * 1e3,
         "opening_held_mm": float(record.opening_m[-1] * 1e3),
         "lifted_mm": float((record.object_z_m[-1] - record.object_z_m[0]) * 1e3),
-        "ik_solves": len(solves),
-        "ik_median_ms": float(np.median(solves) * 1e3),
-        "ik_max_ms": float(np.max(solves) * 1e3),
     }
 
 
@@ -66,6 +63,15 @@ def plan_times(runs: int) -> dict:
     a_place = approach_yaw(spot, "cylinder", None, target)
     place_base = base_pose_beside(target, spot, a_place)
     kin = YoubotKinematics()
+    solve, solve_ms = kin.solve, []
+
+    def timed_solve(*args, **kwargs):  # each IK solve's wall time, on this instance only
+        start = time.perf_counter()
+        q = solve(*args, **kwargs)
+        solve_ms.append((time.perf_counter() - start) * 1e3)
+        return q
+
+    kin.solve = timed_solve
     pick_ms, place_ms = [], []
     for _ in range(runs):
         start = time.perf_counter()
@@ -75,7 +81,8 @@ def plan_times(runs: int) -> dict:
         place_ms.append((time.perf_counter() - middle) * 1e3)
         pick_ms.append((middle - start) * 1e3)
     return {"pick_ms": statistics.median(pick_ms), "place_ms": statistics.median(place_ms),
-            "ik_median_ms": float(np.median(kin.solve_times_s) * 1e3)}
+            "ik_solves_per_pick_and_place": len(solve_ms) // runs, "ik_median_ms": float(np.median(solve_ms)),
+            "ik_max_ms": float(np.max(solve_ms))}
 
 
 def main(argv=None):
@@ -97,18 +104,18 @@ def main(argv=None):
             "median_realtime_factor": statistics.median(r["realtime_factor"] for r in runs),
             "median_slip_lift_mm": statistics.median(r["slip_lift_mm"] for r in runs),
             "median_slip_mm": statistics.median(r["slip_mm"] for r in runs),
-            "median_ik_ms": statistics.median(r["ik_median_ms"] for r in runs),
         }
     step = f"time step {args.time_step:g} s" if args.time_step else "the scenario's time step"
     print(f"\ngrasp scene (pick into the carry pose, hold 5 s), {step}, median of {args.runs}:")
-    print(f"  {'configuration':48s} {'real time':>10s} {'slip mm: lift':>13s} {'carry':>6s} {'IK ms':>6s}")
+    print(f"  {'configuration':48s} {'real time':>10s} {'slip mm: lift':>13s} {'carry':>6s}")
     for label, r in results.items():
         factors = ", ".join(f"{x['realtime_factor']:.1f}" for x in r["runs"])
-        print(f"  {label:48s} {r['median_realtime_factor']:9.1f}x {r['median_slip_lift_mm']:13.3f} {r['median_slip_mm']:6.3f} "
-              f"{r['median_ik_ms']:6.2f}  (runs: {factors})")
+        print(f"  {label:48s} {r['median_realtime_factor']:9.1f}x {r['median_slip_lift_mm']:13.3f} "
+              f"{r['median_slip_mm']:6.3f}  (runs: {factors})")
     plans = plan_times(max(args.runs, 5))
     print(f"  planning alone: pick {plans['pick_ms']:.0f} ms, place {plans['place_ms']:.0f} ms "
-          f"(IK median {plans['ik_median_ms']:.2f} ms)")
+          f"({plans['ik_solves_per_pick_and_place']} IK solves, median {plans['ik_median_ms']:.2f} ms, "
+          f"max {plans['ik_max_ms']:.1f} ms)")
     results["plan_times"] = plans
     write_report(args.out, "grasp_speed", results)
 

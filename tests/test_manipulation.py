@@ -1,6 +1,7 @@
 """The manipulation core (youbot_drake/autonomy/manipulation): the robot's own kinematics against the
 station's plant and camera, the pick and place plans on house_2022's tables, the place spots,
-the grasp check, and one pick played in simulation: picked, carried and driven with.
+the grasp check, and one pick in simulation by the GraspController: picked, carried and driven
+with.
 
 Test data: table 1's five objects as the "perceived" input (their poses from the scenario
 file), the robot standing where base_pose_beside puts it.
@@ -12,7 +13,7 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
 
-from youbot_drake import scripted
+from youbot_drake import scripted, ticks
 from youbot_drake import youbot_model as ym
 from youbot_drake.autonomy.manipulation.arm_motion import lowest_tip_outside_footprint_m
 from youbot_drake.autonomy.manipulation.base_placement import (
@@ -22,6 +23,7 @@ from youbot_drake.autonomy.manipulation.base_placement import (
     base_pose_beside,
     place_spots,
 )
+from youbot_drake.autonomy.manipulation.grasp_controller import GraspController, GraspRequest, GraspSettings
 from youbot_drake.autonomy.manipulation.kinematics import IkFailure, YoubotKinematics, world_from_base
 from youbot_drake.autonomy.manipulation.pick_and_place import (
     HELD_MIN_OPENING_M,
@@ -400,55 +402,58 @@ def test_grasp_check_refuses_an_object_wider_than_the_gripper():
 
 
 class PickRun:
-    """house_2022, the robot beside table 1's redRectangle: the pick's motions played at 20 Hz
-    as the mission will play them (the gripper closing between approach and lift, 1 s), then
-    carried and driven 0.6 m forward and turned. Ground truth is the "perceived" input here."""
-
-    close_wait_s = 1.0
+    """house_2022, the robot beside table 1's redRectangle: a GraspController on the station's
+    arm and gripper picks it (the object's centre, shape and yaw "perceived" from ground truth
+    here) into the carry pose; then the base drives 0.6 m forward and turns with it."""
 
     def __init__(self, name="redRectangle"):
         scenario = load_scenario("house_2022")
         scripted.stand_beside(scenario, name)
         builder = DiagramBuilder()
         station = builder.AddSystem(make_station(scenario))
+        controller = builder.AddSystem(GraspController(scenario.control_period_s, YoubotKinematics()))
+        for port in ("youbot.arm_position_measured", "youbot.gripper_opening_measured"):
+            builder.Connect(station.GetOutputPort(port), controller.GetInputPort(port))
+        for port in ("youbot.arm_command", "youbot.gripper_command"):
+            builder.Connect(controller.GetOutputPort(port), station.GetInputPort(port))
         sim = StationSimulation(builder.Build(), station, scenario)
-        self.sim, self.station = sim, station
-        plant, context = sim.plant, sim.plant_context
-        self.body = plant.GetBodyByName(name)
-        self.tip = plant.GetFrameByName(ym.GRIPPER_TIP_FRAME)
-        self.ports = {p: station.GetInputPort(f"youbot.{p}") for p in ("arm_command", "gripper_command", "drive_command")}
-        measured = station.GetOutputPort("youbot.arm_position_measured")
+        self.sim, self.station, self.period_s = sim, station, scenario.control_period_s
+        self.body = sim.plant.GetBodyByName(name)
+        self.tip = sim.plant.GetFrameByName(ym.GRIPPER_TIP_FRAME)
+        self.drive_port = station.GetInputPort("youbot.drive_command")
         self.opening_port = station.GetOutputPort("youbot.gripper_opening_measured")
         pose_port = station.GetOutputPort("ground_truth.youbot_pose")
+        controller_context = controller.GetMyMutableContextFromRoot(sim.context)
+        self.status_port = controller.GetOutputPort("status")
+        self.status = lambda: self.status_port.Eval(controller_context)
         obj = by_name(scenario, name)
         center, shape, yaw = perceived(obj)
         pose = pose_port.Eval(sim.station_context).copy()
-        kin = YoubotKinematics()
         a = approach_yaw(center, shape, yaw, TABLE1)
-        self.plan = plan_pick(kin, pose, center, a, TABLE_TOP_Z, measured.Eval(sim.station_context).copy())
-        self.log = []
-        self.start_z = self.body.EvalPoseInWorld(context).translation()[2]
-
-        to_pre_grasp, approach, lift, to_carry = self.plan.motions
-        self.play(to_pre_grasp)
-        self.play(approach)
-        self.close_start_s = self.sim.time
-        self.hold(approach.end_q, ym.GRIPPER_CLOSED_M, self.close_wait_s)
-        self.opening_closed = self.opening()
-        self.in_tip_closed = self.object_in_tip()
-        self.play(lift)
-        self.play(to_carry)
+        request = GraspRequest(1, "pick", pose, center, a, min(obj.size_m[:2]), TABLE_TOP_Z)
+        controller.GetInputPort("request").FixValue(controller_context, request)
+        self.log = []  # (t, opening m, status) at every control step
+        self.in_tip_log = []  # the object in the gripper_tip frame at the same steps
+        self.drive((0.0, 0.0, 0.0), lambda: sim.time > self.period_s and self.status().state != "busy", 40.0)
+        self.outcome = self.status()
+        # The close began at the controller's tick (ticks.ACTION_S into its period) before the
+        # step that first saw it; the check read the fingers where the lift begins.
+        self.close_start_s = next(t for t, _, st in self.log if st.message == "close") - self.period_s + ticks.ACTION_S
+        checked = next(k for k, (_, _, st) in enumerate(self.log) if st.message == "lift")
+        self.opening_closed = self.log[checked][1]
+        self.in_tip_closed = self.in_tip_log[checked]
         self.in_tip_carried = self.object_in_tip()
         self.z_carried = self.object_z()
         self.opening_carried = self.opening()
         base_before = pose_port.Eval(sim.station_context).copy()
-        self.hold(to_carry.end_q, ym.GRIPPER_CLOSED_M, 3.0, drive=(0.2, 0.0, 0.0))
-        self.hold(to_carry.end_q, ym.GRIPPER_CLOSED_M, 2.0, drive=(0.0, 0.0, 0.3))
-        self.hold(to_carry.end_q, ym.GRIPPER_CLOSED_M, 1.0)
+        for twist, duration_s in (((0.2, 0.0, 0.0), 3.0), ((0.0, 0.0, 0.3), 2.0), ((0.0, 0.0, 0.0), 1.0)):
+            end = sim.time + duration_s
+            self.drive(twist, lambda: sim.time >= end - 1e-9, duration_s + 1.0)
         self.base_moved = pose_port.Eval(sim.station_context) - base_before
         self.in_tip_end = self.object_in_tip()
         self.z_end = self.object_z()
         self.opening_end = self.opening()
+        self.status_end = self.status()
 
     def object_in_tip(self):
         c = self.sim.plant_context
@@ -460,26 +465,19 @@ class PickRun:
     def opening(self):
         return float(self.opening_port.Eval(self.sim.station_context)[0])
 
-    def _run(self, arm_at, gripper_m, duration_s, drive):
-        t0 = self.sim.time
-
-        def on_step(sim):
-            self.ports["arm_command"].FixValue(sim.station_context, arm_at(sim.time - t0))
-            self.ports["gripper_command"].FixValue(sim.station_context, [gripper_m])
-            self.ports["drive_command"].FixValue(sim.station_context, list(drive))
-            self.log.append((sim.time, self.opening()))
-
-        self.sim.advance_to(t0 + duration_s, on_step)
-
-    def play(self, motion):
-        self._run(motion.arm_at, motion.gripper_m, motion.duration_s, (0.0, 0.0, 0.0))
-
-    def hold(self, q, gripper_m, duration_s, drive=(0.0, 0.0, 0.0)):
-        self._run(lambda t: q, gripper_m, duration_s, drive)
+    def drive(self, twist, done, max_s):
+        """Steps with the drive command `twist` until done(); the controller works the arm."""
+        end = self.sim.time + max_s
+        self.drive_port.FixValue(self.sim.station_context, list(twist))
+        while not done():
+            assert self.sim.time < end, f"not done after {max_s} s: {self.status()}"
+            self.log.append((self.sim.time, self.opening(), self.status()))
+            self.in_tip_log.append(self.object_in_tip())
+            self.sim.advance_to(self.sim.time + self.period_s)
 
     def fingers_still_after_s(self, still_m=2e-5):
         """How long after the close command the fingers stopped (opening change per step)."""
-        log = np.array([r for r in self.log if r[0] >= self.close_start_s])
+        log = np.array([(t, opening) for t, opening, _ in self.log if t >= self.close_start_s])
         moving = np.abs(np.diff(log[:, 1])) >= still_m
         last_moving = np.flatnonzero(moving)[-1] if moving.any() else 0
         return float(log[last_moving + 1, 0] - self.close_start_s)
@@ -495,8 +493,9 @@ def test_the_grasp_holds_after_the_close_wait(pick_run):
     still = run.fingers_still_after_s()
     print(f"\nclosed: opening {run.opening_closed * 1e3:.1f} mm, fingers still {still:.2f} s after the "
           f"close command")
-    assert still < run.close_wait_s
+    assert still < GraspSettings().close_s  # the grasp controller checks only once they stopped
     assert grasp_check(run.opening_closed, 0.05) == "held"
+    assert run.outcome.state == "held", run.outcome
 
 
 def test_the_object_is_carried_above_the_chassis_upright(pick_run):
@@ -518,3 +517,4 @@ def test_the_object_stays_in_the_gripper_while_the_base_drives(pick_run):
     assert slip_end < 3e-3
     assert abs(run.z_end - run.z_carried) < 3e-3
     assert grasp_check(run.opening_end, 0.05) == "held"
+    assert run.status_end.state == "held"

@@ -101,7 +101,7 @@ class GraspRecord:
     plan (`plan`: made as the controller makes it, for the motions' durations). Over the run:
     every (robot body, other body) pair of names seen in contact, how far each other object
     moved and tilted, the base's largest drift, and the wall time of the simulation (the
-    plan's IK solves inside it: `ik_solve_times_s`).
+    controller's planning, in its first tick, included).
     """
 
     object_name: str
@@ -120,7 +120,6 @@ class GraspRecord:
     others_tilted_rad: dict
     base_drift_m: float
     wall_time_s: float
-    ik_solve_times_s: list
 
     @property
     def close_s(self) -> float:
@@ -222,7 +221,6 @@ def run_grasp(object_name: str, scenario=None, time_step_s: float | None = None,
     start_arm = station.GetOutputPort("youbot.arm_position_measured").Eval(sim.station_context).copy()
     plan = plan_pick(kinematics, np.array(request.base_pose), np.array(request.target_xyz),
                      request.approach_yaw_rad, request.table_top_z_m, start_arm)
-    kinematics.solve_times_s.clear()  # from here on, the controller's own solves
     controller.GetInputPort("request").FixValue(controller_context, request)
     log = {k: [] for k in ("t", "in_tip", "opening", "z", "on_house")}
     robot_contacts = set()
@@ -272,4 +270,4 @@ def run_grasp(object_name: str, scenario=None, time_step_s: float | None = None,
         tilted[b.name()] = float(np.arccos(np.clip(X0.rotation().col(2) @ X1.rotation().col(2), -1, 1)))
     return GraspRecord(object_name, base, request, stages, end_s, plan, np.array(log["t"]), np.array(log["in_tip"]),
                        np.array(log["opening"]), np.array(log["z"]), np.array(log["on_house"]), robot_contacts,
-                       moved, tilted, drift[0], wall, list(kinematics.solve_times_s))
+                       moved, tilted, drift[0], wall)

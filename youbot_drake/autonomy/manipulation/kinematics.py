@@ -15,9 +15,7 @@ here is expressed relative to base_link, not to that world, and `world_from_base
 
 from __future__ import annotations
 
-import collections
 import math
-import time
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
@@ -51,7 +49,8 @@ class YoubotKinematics:
     directions within `angle_tolerance_rad`. The angle is tight on purpose: the pull towards
     the seed puts each solution on the edge of the allowed cone, so a 2 deg tolerance left
     the grasp and the carry pose up to 4 deg apart in pitch, and a held object tilted by that.
-    `solve_times_s` keeps the wall time of the last 10000 IK solves (for benchmarks).
+    Its plant context is scratch space: each query sets the joints it reads first, so no
+    answer depends on the ones before (a system holding it keeps no run's state in it).
     """
 
     def __init__(self, position_tolerance_m: float = 5e-4, angle_tolerance_rad: float = math.radians(0.2)):
@@ -78,7 +77,6 @@ class YoubotKinematics:
         # The J0 axis in B (the arm base frame's origin): where seeds aim from.
         self.arm_base_in_base = plant.GetFrameByName(ym.ARM_BASE_FRAME, instance).CalcPose(
             context, self.base_frame).translation()
-        self.solve_times_s: collections.deque[float] = collections.deque(maxlen=10000)
 
     # The module's function, at hand wherever a YoubotKinematics is.
     world_from_base = staticmethod(world_from_base)
@@ -154,9 +152,7 @@ class YoubotKinematics:
         q_arm = ik.q()[self._arm_index]
         prog.AddQuadraticErrorCost(np.eye(5) * 1e-3, seed, q_arm)
         prog.SetInitialGuess(ik.q(), guess)
-        start = time.perf_counter()
         result = Solve(prog)
-        self.solve_times_s.append(time.perf_counter() - start)
         if not result.is_success():
             raise IkFailure(f"no arm configuration puts the gripper tip at {np.round(target, 3).tolist()} "
                             f"(base frame) approaching along {np.round(approach, 2).tolist()} "
