@@ -14,7 +14,7 @@ import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from youbot_drake import scripted, ticks
+from youbot_drake import planar, scripted, ticks
 from youbot_drake import youbot_model as ym
 from youbot_drake.autonomy.manipulation.base_placement import approach_yaw, base_pose_beside, place_spots
 from youbot_drake.autonomy.manipulation.grasp_controller import GraspController, GraspRequest, GraspSettings
@@ -283,7 +283,7 @@ def test_an_unreachable_pick_fails_with_the_reason_and_no_motion(kin, house):
     bench = Bench(kin)
     far = pick_request(house)
     base = np.array(far.base_pose)
-    away = base - 0.3 * np.array([math.cos(far.approach_yaw_rad), math.sin(far.approach_yaw_rad), 0.0])
+    away = base - [*planar.rotate([0.3, 0.0], far.approach_yaw_rad), 0.0]  # 0.3 m back from the object
     bench.request(GraspRequest(1, "pick", away, far.target_xyz, far.approach_yaw_rad, far.object_width_m, TABLE_TOP_Z))
     bench.tick()
     assert bench.status.state == "failed"

@@ -103,11 +103,13 @@ class GraspStatus:
 
 @dc.dataclass(frozen=True)
 class GraspSettings:
+    """The grasp's geometry, the carry pose, the motions' speeds, and the controller's waits."""
+
     grasp: SideGrasp = dc.field(default_factory=SideGrasp)
     carry: CarryPose = dc.field(default_factory=CarryPose)
     timing: MotionTiming = dc.field(default_factory=MotionTiming)
-    # The gripper closes for this long before the grasp check (s): the fingers stop within
-    # about 1 s on table 1's objects (tests/test_manipulation.py measures it).
+    # The gripper closes for this long before the grasp check (s): on table 1's box the
+    # fingers stop 0.55 s after the command (tests/test_manipulation.py); the rest is margin.
     close_s: float = 1.2
     # The gripper opens for this long before the arm retreats from a placed object (s).
     open_s: float = 0.8
