@@ -29,8 +29,8 @@ import math
 import numpy as np
 
 from youbot_drake import youbot_model as ym
-from youbot_drake.autonomy.manipulation import grasping
-from youbot_drake.autonomy.manipulation.grasping import IkFailure
+from youbot_drake.autonomy.manipulation import base_placement, pick_and_place
+from youbot_drake.autonomy.manipulation.kinematics import IkFailure
 from youbot_drake.autonomy.mission.goto import GoTo, GoToSettings, footprint_clearance_m
 from youbot_drake.autonomy.mission.look import CameraCommand, Look, LookSettings, Shot, sweep
 from youbot_drake.autonomy.perception.objects import classify_table, cluster_objects, points_on_table
@@ -360,9 +360,9 @@ class Manipulation:
         if self._step is None:
             self.grasp_attempts += 1
             self.attempts[self._object] = self.attempts.get(self._object, 0) + 1
-            yaw = grasping.approach_yaw(obj.center_xyz[:2], obj.shape, obj.yaw_rad, table.center_xy)
+            yaw = base_placement.approach_yaw(obj.center_xyz[:2], obj.shape, obj.yaw_rad, table.center_xy)
             try:
-                self._plan = grasping.plan_pick(tools.kinematics, r.pose, obj.center_xyz, yaw, TABLE_HEIGHT_M,
+                self._plan = pick_and_place.plan_pick(tools.kinematics, r.pose, obj.center_xyz, yaw, TABLE_HEIGHT_M,
                                                 r.arm_q)
             except IkFailure as e:
                 self._note(t, f"object {self._object}: no arm motion reaches it ({e})")
@@ -381,7 +381,7 @@ class Manipulation:
             commands.gripper_m = ym.GRIPPER_CLOSED_M
             if not self._step.step(t):
                 return np.zeros(3), None
-            verdict = grasping.grasp_check(r.gripper_opening, min(obj.footprint_m))
+            verdict = pick_and_place.grasp_check(r.gripper_opening, min(obj.footprint_m))
             self._note(t, f"object {self._object}: fingers at {r.gripper_opening * 1e3:.1f} mm: {verdict}")
             if verdict != "held":
                 self._todo = ["back_out"]
@@ -399,7 +399,7 @@ class Manipulation:
                 return np.zeros(3), "missed"
             return np.zeros(3), None
         if done:  # lifted and in the carry pose
-            if r.gripper_opening < grasping.HELD_MIN_OPENING_M:
+            if r.gripper_opening < pick_and_place.HELD_MIN_OPENING_M:
                 self._note(t, f"object {self._object}: slipped out while lifting")
                 self._step = None
                 commands.gripper_m = ym.GRIPPER_OPEN_M
@@ -444,7 +444,7 @@ class Manipulation:
             spot, yaw = self._place
             centre = np.array([spot[0], spot[1], TABLE_HEIGHT_M + obj.height_m / 2])
             try:
-                self._plan = grasping.plan_place(tools.kinematics, r.pose, centre, yaw, TABLE_HEIGHT_M, r.arm_q,
+                self._plan = pick_and_place.plan_place(tools.kinematics, r.pose, centre, yaw, TABLE_HEIGHT_M, r.arm_q,
                                                  grasp_offset_z_m=self._plan.grasp_offset_z_m)
             except IkFailure as e:
                 self.failure = f"no arm motion places the object: {e}"
@@ -572,7 +572,7 @@ def docked_pose(grid, passable, table_xy, object_xy, approach_yaws, s: Manipulat
     for yaw in approach_yaws:
         for side in ("left", "right"):
             try:
-                base = grasping.base_pose_beside(table_xy, object_xy, yaw, side=side)
+                base = base_placement.base_pose_beside(table_xy, object_xy, yaw, side=side)
             except ValueError:
                 continue
             pose = base.as_array()
@@ -586,22 +586,22 @@ def grasp_approaches(obj, table_xy) -> list[float]:
     """Approach yaws for an object, the best first: a box along one of its face normals (the
     nearest to the table's centre first), a cylinder towards the table's centre or up to 40
     deg either side of it (a wall may stand behind the straight way)."""
-    first = grasping.approach_yaw(obj.center_xyz[:2], obj.shape, obj.yaw_rad, table_xy)
+    first = base_placement.approach_yaw(obj.center_xyz[:2], obj.shape, obj.yaw_rad, table_xy)
     if obj.shape == "box":
         return sorted((first + k * math.pi / 2 for k in range(4)),
-                      key=lambda a: abs(wrap_angle(a - grasping.approach_yaw(obj.center_xyz[:2], "cylinder", None,
+                      key=lambda a: abs(wrap_angle(a - base_placement.approach_yaw(obj.center_xyz[:2], "cylinder", None,
                                                                              table_xy))))[:3]
     return [first + math.radians(d) for d in (0, 20, -20, 40, -40)]
 
 
 def place_plan(grid, passable, table_xy, count: int, s: ManipulationSettings) -> list:
     """(spot, approach yaw, base pose, staging) for up to `count` objects on the target table:
-    spots spread evenly round it (grasping.place_spots), the pattern turned so that as many
+    spots spread evenly round it (base_placement.place_spots), the pattern turned so that as many
     as can be have a clear docked pose (walls may stand near a side of the table)."""
     best = []
     for k in range(12):
         plan = []
-        for spot in grasping.place_spots(table_xy, count, s.place_radius_m, first_bearing_rad=2 * math.pi * k / (12 * count)):
+        for spot in base_placement.place_spots(table_xy, count, s.place_radius_m, first_bearing_rad=2 * math.pi * k / (12 * count)):
             yaw = math.atan2(table_xy[1] - spot[1], table_xy[0] - spot[0])
             docked = docked_pose(grid, passable, table_xy, spot, [yaw], s)
             if docked is not None:
