@@ -17,7 +17,6 @@ from youbot_drake import scripted, ticks
 from youbot_drake import youbot_model as ym
 from youbot_drake.autonomy.manipulation.arm_motion import lowest_tip_outside_footprint_m
 from youbot_drake.autonomy.manipulation.base_placement import (
-    ARM_BASE_X_M,
     PLACE_RADIUS_M,
     approach_yaw,
     base_pose_beside,
@@ -154,7 +153,7 @@ def test_camera_points_turned_into_the_world_land_on_the_box(house, kin, station
 
 
 def test_the_arm_base_placement_assumes_is_the_models(kin):
-    assert kin.arm_base_in_base[:2] == pytest.approx([ARM_BASE_X_M, 0.0], abs=1e-9)
+    assert kin.arm_base_in_base[:2] == pytest.approx([ym.ARM_BASE_X_M, 0.0], abs=1e-9)
 
 
 def test_solve_reaches_a_target_with_the_asked_approach_and_fingers(kin):

@@ -43,6 +43,9 @@ CHASSIS_HALF_LENGTH_M = 0.29
 CHASSIS_HALF_WIDTH_M = 0.19
 # The disc the chassis sweeps when it turns on the spot (m): 0.347.
 CHASSIS_RADIUS_M = math.hypot(CHASSIS_HALF_LENGTH_M, CHASSIS_HALF_WIDTH_M)
+# The J0 axis (the arm's mount) in the base frame (m): behind the base centre, on the centre
+# line (docs/robot.md; the model's arm_base frame agrees, tests/test_manipulation.py).
+ARM_BASE_X_M = -0.166
 # Base-centre frame above the floor (m).
 BASE_HEIGHT_M = 0.096
 # Where the lidar sits on the base (m, base frame): the robot knows its own build.

@@ -16,9 +16,6 @@ import numpy as np
 from youbot_drake import planar
 from youbot_drake import youbot_model as ym
 
-# The J0 axis (the arm's mount) in the base frame: 0.166 m behind the base centre, on the
-# centre line (YOUBOT.md; the model's arm_base frame agrees, tests/test_manipulation.py).
-ARM_BASE_X_M = -0.166
 # How far the arm base stands from the object it grasps (m); see base_pose_beside.
 SIDE_REACH_M = 0.44
 # The place spots' default distance from the target table's centre (m); see place_spots.
@@ -39,7 +36,7 @@ class BasePose:
 
     def arm_base_xy(self) -> np.ndarray:
         """The J0 axis in the world (m)."""
-        return planar.to_world(self.as_array(), [ARM_BASE_X_M, 0.0])
+        return planar.to_world(self.as_array(), [ym.ARM_BASE_X_M, 0.0])
 
     def as_array(self) -> np.ndarray:
         """[x m, y m, yaw rad]: what an estimator gives."""
@@ -99,7 +96,7 @@ def base_pose_beside(table_xy, object_xy, approach_yaw_rad: float, reach_m: floa
     # The object on the base's left (body +y) or right (body -y).
     yaw = approach_yaw_rad - math.pi / 2 if side == "left" else approach_yaw_rad + math.pi / 2
     yaw = math.remainder(yaw, 2 * math.pi)
-    centre = arm_base - planar.rotate([ARM_BASE_X_M, 0.0], yaw)
+    centre = arm_base - planar.rotate([ym.ARM_BASE_X_M, 0.0], yaw)
     pose = BasePose(float(centre[0]), float(centre[1]), yaw)
     gap = chassis_clearance_m(pose, table_xy, table_radius_m)
     if gap < min_clearance_m:
