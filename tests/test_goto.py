@@ -1,4 +1,5 @@
-"""Driving to a pose beside a table: route, turn, dock (mission/goto.py), kinematically."""
+"""Driving to a pose beside a table: route, turn, dock (planning/goto.py), kinematically; the
+chassis' clearance there (mission/base_poses.py) and the camera's sweep (mission/shots.py)."""
 
 import math
 
@@ -6,9 +7,10 @@ import numpy as np
 import pytest
 
 from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
-from youbot_drake.autonomy.mission.goto import GoTo, GoToSettings, footprint_clearance_m
-from youbot_drake.autonomy.mission.look import sweep
-from youbot_drake.planar import wrap_angle
+from youbot_drake.autonomy.mission.base_poses import footprint_clearance_m
+from youbot_drake.autonomy.mission.shots import sweep
+from youbot_drake.autonomy.planning.goto import GoTo, GoToSettings
+from youbot_drake.planar import rotate, wrap_angle
 
 TABLE_XY = np.array([1.0, 0.0])
 
@@ -35,8 +37,7 @@ def drive(goto: GoTo, grid, pose, dt=0.05, max_s=120.0):
         twist, status = goto.step(grid, pose, k * dt, GoToSettings())
         if status is not None:
             return np.array(poses), status
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        pose = pose + dt * np.array([c * twist[0] - s * twist[1], s * twist[0] + c * twist[1], twist[2]])
+        pose = pose + dt * np.array([*rotate(twist[:2], pose[2]), twist[2]])
         poses.append(pose.copy())
     return np.array(poses), None
 

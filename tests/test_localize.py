@@ -1,10 +1,13 @@
-"""The localize phase's core: when the estimate is sharp, and the careful wander until then."""
+"""The localize phase's test (mission/localize.py), and the planner's careful wander until then
+(planning/wander.py)."""
 
 import math
 
 import numpy as np
 
-from youbot_drake.autonomy.mission.localize import LocalizeSettings, is_localized, position_std, wander
+from youbot_drake.autonomy.mission.localize import is_localized
+from youbot_drake.autonomy.planning.wander import WanderSettings, wander
+from youbot_drake.planar import position_std
 
 ANGLES = np.linspace(-2 * math.pi / 3, 2 * math.pi / 3, 512)
 
@@ -29,4 +32,4 @@ def test_wander_heads_for_the_open_side_and_stops_short_of_a_wall():
         near = np.where(np.abs(ANGLES) < 0.6, 0.5, np.where(open_side * ANGLES > 0.6, 5.0, 2.0))
         twist = wander(ANGLES, near, np.ones_like(ANGLES))
         assert twist[0] == 0.0 and twist[1] == 0.0
-        assert twist[2] == LocalizeSettings().max_yaw_rate_rad_s
+        assert twist[2] == WanderSettings().max_yaw_rate_rad_s

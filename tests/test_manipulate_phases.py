@@ -1,12 +1,18 @@
-"""Where the manipulation phases stand the base (mission/manipulate.py), on synthetic maps."""
+"""Where the manipulation phases stand the base (mission/base_poses.py), on synthetic maps."""
 
 import math
 
 import numpy as np
 
 from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
-from youbot_drake.autonomy.mission.goto import footprint_clearance_m
-from youbot_drake.autonomy.mission.manipulate import ManipulationSettings, docked_pose, grasp_approaches, place_plan
+from youbot_drake.autonomy.mission.base_poses import (
+    docked_pose,
+    footprint_clearance_m,
+    grasp_approaches,
+    passable_floor,
+    place_plan,
+)
+from youbot_drake.autonomy.mission.manipulate import ManipulationSettings
 from youbot_drake.autonomy.perception.objects import ObjectEstimate
 
 S = ManipulationSettings()
@@ -26,13 +32,13 @@ def corner_room(table_xy) -> OccupancyGrid:
 
 
 def passable(grid):
-    return np.isfinite(grid.costmap(S.goto.robot_radius_m))
+    return passable_floor(grid)
 
 
 def test_place_spots_in_a_corner_turn_away_from_the_walls_and_every_base_pose_is_clear():
     table = np.array([-1.2, 1.2])  # its edge 0.8 m from two walls, as house_diagonal's target
     grid = corner_room(table)
-    plan = place_plan(grid, passable(grid), table, 5, S)
+    plan = place_plan(grid, passable(grid), table, 5, S.place_radius_m, S.staging_m, S.min_clearance_m)
     assert len(plan) == 5
     spots = np.array([spot for spot, *_ in plan])
     gaps = np.linalg.norm(spots[:, None] - spots[None], axis=2) + np.eye(5)
@@ -48,7 +54,8 @@ def test_an_object_on_the_wall_side_is_reached_from_an_approach_the_walls_leave_
     table = np.array([-1.2, 1.2])
     grid = corner_room(table)
     obj = ObjectEstimate(np.array([-1.2, 1.53, 0.215]), 0.06, (0.05, 0.05), "cylinder", 0.0, 100)
-    pose, staging = docked_pose(grid, passable(grid), table, obj.center_xyz[:2], grasp_approaches(obj, table), S)
+    pose, staging = docked_pose(grid, passable(grid), table, obj.center_xyz[:2], grasp_approaches(obj, table),
+                                 S.staging_m, S.min_clearance_m)
     assert footprint_clearance_m(grid, pose) >= S.min_clearance_m
     assert passable(grid)[tuple(grid.world_to_cell(staging))]
 

@@ -1,7 +1,8 @@
 """The robot's program as one Diagram, and which sensor ports each milestone lets it read.
 
-`make_autonomy(localization, ...)` builds estimator -> mapper -> mission state machine. Its
-input ports are named exactly like the station's sensor outputs they read (`hokuyo.ranges`,
+`make_autonomy(localization, ...)` builds estimator -> mapper -> mission state machine ->
+planner (the mission's goal in, the drive command out; the planner's status back to the
+mission) and, for the whole mission, the mission's arm and camera commands. Its input ports are named exactly like the station's sensor outputs they read (`hokuyo.ranges`,
 `gps.position`, ...) and its outputs like the station's command inputs
 (`youbot.drive_command`), so `connect_autonomy` wires the two by name, and
 `check_wiring` refuses any input the milestone does not allow (ground truth never is).
@@ -14,8 +15,8 @@ from pydrake.systems.framework import DiagramBuilder
 from youbot_drake.autonomy.estimation.beacons import BeaconPoseEstimator, ScanMatchingSettings
 from youbot_drake.autonomy.estimation.gps import GpsPoseEstimator
 from youbot_drake.autonomy.mapping.mapper import Mapper, MapperSettings
-from youbot_drake.autonomy.mission.explore import ExploreSettings
 from youbot_drake.autonomy.mission.state_machine import MissionStateMachine
+from youbot_drake.autonomy.planning.planner import Planner, PlannerSettings
 
 LIDAR = ("hokuyo.ranges", "hokuyo.angles", "hokuyo.hit", "hokuyo.points")
 ODOMETRY = ("odometry.pose", "odometry.wheel_angles")
@@ -56,7 +57,7 @@ def make_estimator(localization: str, period_s: float, seed: int = 0, num_beacon
 
 
 def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = MapperSettings(),
-                  explore: ExploreSettings = ExploreSettings(), center_xy=(0.0, 0.0), seed: int = 0,
+                  planner: PlannerSettings = PlannerSettings(), center_xy=(0.0, 0.0), seed: int = 0,
                   num_beacons: int = 3, scan_matching: bool | None = None, manipulation=None,
                   num_camera_points: int = 32 * 32, initial_grid=None):
     """The robot's program for a localization mode; see LOCALIZATION_MILESTONE for the modes.
@@ -76,17 +77,22 @@ def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = M
 
         settings = manipulation if isinstance(manipulation, ManipulationSettings) else ManipulationSettings()
         tools = Tools(YoubotKinematics(), settings)
-    mission = builder.AddNamedSystem("mission", MissionStateMachine(period_s, mapper.grid.resolution_m, explore,
-                                                                    manipulation=tools,
+    mission = builder.AddNamedSystem("mission", MissionStateMachine(period_s, manipulation=tools,
                                                                     num_camera_points=num_camera_points))
+    planning = builder.AddNamedSystem("planner", Planner(period_s, planner))
     for port in ("pose", "covariance"):
         builder.Connect(estimator.GetOutputPort(port), mapping.GetInputPort(port))
         builder.Connect(estimator.GetOutputPort(port), mission.GetInputPort(port))
+    builder.Connect(estimator.GetOutputPort("pose"), planning.GetInputPort("pose"))
     builder.Connect(mapping.GetOutputPort("grid"), mission.GetInputPort("grid"))
+    builder.Connect(mapping.GetOutputPort("grid"), planning.GetInputPort("grid"))
+    builder.Connect(mission.GetOutputPort("goal"), planning.GetInputPort("goal"))
+    builder.Connect(planning.GetOutputPort("status"), mission.GetInputPort("status"))
     if estimator.HasInputPort("grid"):  # scan matching: the mapper's grid gives the estimator's map its frame
         builder.Connect(mapping.GetOutputPort("grid"), estimator.GetInputPort("grid"))
     exported = set()
-    for system in (estimator, mapping, mission):
+    stages = (estimator, mapping, mission, planning)
+    for system in stages:
         for i in range(system.num_input_ports()):
             port = system.get_input_port(i)
             if "." not in port.get_name() or builder.IsConnectedOrExported(port):
@@ -102,11 +108,12 @@ def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = M
     if estimator.HasOutputPort("trilateration"):
         builder.ExportOutput(estimator.GetOutputPort("trilateration"), "estimate.trilateration")
     builder.ExportOutput(mapping.GetOutputPort("grid"), "map.grid")
-    for i in range(mission.num_output_ports()):
-        port = mission.get_output_port(i)
-        if port.get_name() != "tick_seconds":
-            builder.ExportOutput(port, port.get_name())
-    for system in (estimator, mapping, mission):  # each stage's wall time per tick, for the metrics
+    for system in (planning, mission):  # the commands, named like the station's inputs
+        for i in range(system.num_output_ports()):
+            port = system.get_output_port(i)
+            if "." in port.get_name():
+                builder.ExportOutput(port, port.get_name())
+    for system in stages:  # each stage's wall time per tick, for the metrics
         builder.ExportOutput(system.GetOutputPort("tick_seconds"), f"{system.get_name()}.tick_seconds")
     diagram = builder.Build()
     diagram.set_name("autonomy")

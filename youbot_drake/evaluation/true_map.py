@@ -12,10 +12,11 @@ import numpy as np
 from scipy import ndimage
 
 from youbot_drake.station.scenario import Scenario
+from youbot_drake.youbot_model import CHASSIS_RADIUS_M
 
 SCAN_PLANE_HEIGHT_M = 0.174
-# The youBot's circumscribed radius (0.58 x 0.38 m chassis): where it can turn, it can go.
-ROBOT_RADIUS_M = 0.345
+# The disc the chassis sweeps when it turns: where it can turn, it can go.
+ROBOT_RADIUS_M = CHASSIS_RADIUS_M
 
 
 @dc.dataclass

@@ -110,7 +110,7 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
     if autonomy.HasOutputPort("estimate.trilateration"):
         trilateration_log = builder.AddSystem(VectorLogSink(2, publish_period=period))
         builder.Connect(autonomy.GetOutputPort("estimate.trilateration"), trilateration_log.get_input_port())
-    tick_logs = []  # each stage's wall time per tick (estimator, mapper, mission, ...)
+    tick_logs = []  # each stage's wall time per tick (estimator, mapper, mission, planner)
     for port in (autonomy.get_output_port(i) for i in range(autonomy.num_output_ports())):
         if port.get_name().endswith(".tick_seconds"):
             tick_logs.append(builder.AddSystem(VectorLogSink(1, publish_period=period)))
@@ -123,6 +123,8 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
         replay = Replay(station, options.meshcat)
     mission_system = autonomy.GetSubsystemByName("mission")
     mission_context = mission_system.GetMyContextFromRoot(sim.context)
+    planner_system = autonomy.GetSubsystemByName("planner")
+    planner_context = planner_system.GetMyContextFromRoot(sim.context)
     autonomy_context = autonomy.GetMyContextFromRoot(sim.context)
     contacts = RobotWallContacts(sim.plant, station.GetSubsystemByName("scene_graph").model_inspector())
     objects_start = {o.name: sim.plant.GetBodyByName(o.name).EvalPoseInWorld(sim.plant_context)
@@ -152,6 +154,7 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
     wall = time.perf_counter() - wall_start
 
     mission = mission_system.mission(mission_context)
+    explorer = planner_system.navigation(planner_context).explorer
     g = grid()
     true_path = true_log.FindLog(sim.context).data()
     estimated = estimate_log.FindLog(sim.context).data()
@@ -190,8 +193,9 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
         "tick_ms_median": float(np.median(ticks) * 1e3),
         "tick_ms_p95": float(np.percentile(ticks, 95) * 1e3),
         **localization,
-        "plans": mission.explorer.plans,
-        "blacklisted_goals": len(mission.explorer.blacklist),
+        # The planner's latest exploration (its frontier plans, and the goals it gave up).
+        "plans": explorer.plans if explorer is not None else 0,
+        "blacklisted_goals": len(explorer.blacklist) if explorer is not None else 0,
         "phases": [[float(t), p] for t, p in mission.history],
     }
     if options.manipulate:

@@ -5,7 +5,11 @@ Everything here reads the robot's own sensors through `Readings` and its own bod
 `YoubotKinematics`; the tables and objects are what perception found on the map and in the
 depth camera's points. `Manipulation` is the phases' memory (it lives in the mission
 system's abstract state, which Drake copies every tick: plain data only); `Tools` holds what
-is not state (the robot's kinematic model, the settings).
+is not state (the robot's kinematic model, the settings). A handler returns its phase's event
+(or None); it moves the base by giving the planner a pose goal (`goals.go`, the mission's)
+and waits for the planner's "arrived" (`Readings.status`), the arm and the camera through
+`Commands` (mission/steps.py). Where the base stands is planned in mission/base_poses.py,
+where the camera looks in mission/shots.py.
 
 The phases, in order (transitions.py has the table):
 - find_tables: three round tables on the occupancy map (perception.tables);
@@ -31,17 +35,25 @@ import numpy as np
 from youbot_drake import youbot_model as ym
 from youbot_drake.autonomy.manipulation import grasping
 from youbot_drake.autonomy.manipulation.grasping import IkFailure
-from youbot_drake.autonomy.mission.goto import GoTo, GoToSettings, footprint_clearance_m
-from youbot_drake.autonomy.mission.look import CameraCommand, Look, LookSettings, Shot, sweep
+from youbot_drake.autonomy.mission.base_poses import (
+    around,
+    cheapest,
+    costs_from,
+    docked_pose,
+    facing,
+    grasp_approaches,
+    model_view_poses,
+    passable_floor,
+    place_plan,
+)
+from youbot_drake.autonomy.mission.shots import close_shots, table_shots
+from youbot_drake.autonomy.mission.steps import ArmPlay, Drive, Look, LookSettings, Wait
 from youbot_drake.autonomy.perception.objects import classify_table, cluster_objects, points_on_table
 from youbot_drake.autonomy.perception.tables import TABLE_HEIGHT_M, TableDetectionError, find_tables
-from youbot_drake.planar import wrap_angle
-from youbot_drake.autonomy.planning.grid_planner import cost_to_go
 
 
 @dc.dataclass(frozen=True)
 class ManipulationSettings:
-    goto: GoToSettings = dc.field(default_factory=GoToSettings)
     look: LookSettings = dc.field(default_factory=LookSettings)
     # Where the robot stands to look at a table: this far from its centre (m), facing it.
     view_distance_m: float = 1.1
@@ -74,45 +86,6 @@ class Tools:
     settings: ManipulationSettings = dc.field(default_factory=ManipulationSettings)
 
 
-@dc.dataclass
-class Commands:
-    """The robot's commands besides the drive: arm angles, gripper opening, camera."""
-
-    arm: np.ndarray = dc.field(default_factory=lambda: np.array(ym.REST_POSE_RAD))
-    gripper_m: float = ym.GRIPPER_OPEN_M
-    camera: CameraCommand = dc.field(default_factory=CameraCommand)
-
-
-class ArmPlay:
-    """Plays arm motions one after the other, then holds the last pose for `settle_s`."""
-
-    def __init__(self, motions, t0: float, settle_s: float = 0.3):
-        self.motions = list(motions)
-        self.t0 = t0
-        self.settle_s = settle_s
-
-    def step(self, t: float, commands: Commands) -> bool:
-        elapsed = t - self.t0
-        for motion in self.motions:
-            if elapsed <= motion.duration_s:
-                commands.arm = motion.arm_at(elapsed)
-                commands.gripper_m = motion.gripper_m
-                return False
-            elapsed -= motion.duration_s
-        last = self.motions[-1]
-        commands.arm = last.arm_at(last.duration_s)
-        commands.gripper_m = last.gripper_m
-        return elapsed > self.settle_s
-
-
-@dc.dataclass
-class Wait:
-    until: float
-
-    def step(self, t: float) -> bool:
-        return t >= self.until
-
-
 class Manipulation:
     """The manipulation phases' memory and handlers; see the module."""
 
@@ -130,7 +103,7 @@ class Manipulation:
         self.knocked_over = []    # objects the robot saw lying where they had stood
         self.failure = None       # why the mission failed, if it did
         self.log = []             # (t, message): what happened, for the run's report
-        self._step = None         # the current step: GoTo | Look | ArmPlay | Wait
+        self._step = None         # the current step: Drive | Look | ArmPlay | Wait
         self._todo = []           # what is left of the current phase, in order
         self._object = None       # the object being fetched / carried (index into objects)
         self._views = []          # view poses still to visit in model_table
@@ -149,55 +122,71 @@ class Manipulation:
         return self._step.step(t, commands.camera, r.camera_yaw, r.capture_count, r.camera_points,
                                r.pose, tools.kinematics, tools.settings.look)
 
-    def _drive(self, t, r, tools, commands):
-        """Steps the current GoTo: (twist, status); and the background arm motion, if any
-        (the GoTo does not arrive before that motion is over)."""
-        twist, status = self._step.step(r.grid, r.pose, t, tools.settings.goto)
+    def _drive(self, t, r, commands):
+        """How the current Drive stands: None while under way, "arrived" or "unreachable";
+        and steps the background arm motion, if any (the drive has not arrived before that
+        motion is over)."""
+        mine = r.status.goal_id == self._step.goal_id  # not a status of the goal before
+        status = r.status.state if mine and r.status.state in ("arrived", "unreachable") else None
         if self._arm_background is not None:
             if self._arm_background.step(t, commands):
                 self._arm_background = None
             elif status == "arrived":
-                return np.zeros(3), None
-        return twist, status
+                return None
+        return status
 
-    def _go(self, goal, staging_xy=None) -> GoTo:
-        """A GoTo that first backs out of where the base is docked, if it is; a goal with a
-        staging point is a docked pose, left the same way."""
-        goto = GoTo(goal, staging_xy, undock_xy=self._undock_xy)
+    def _go(self, goals, goal, staging_xy=None) -> Drive:
+        """A pose goal for the planner that first backs out of where the base is docked, if it
+        is; a goal with a staging point is a docked pose, left the same way."""
+        goal_id = goals.go(goal, staging_xy, undock_xy=self._undock_xy)
         self._undock_xy = None if staging_xy is None else np.asarray(staging_xy, dtype=float)
-        return goto
+        return Drive(goal_id)
+
+    def _visit(self, t, r, commands, tools, shots) -> str:
+        """Steps a visit: the Drive to a view point, then a Look with the shots `shots(pose)`
+        plans from where the base stands. "driving", "unreachable", "looking" or "seen"
+        (the Look's points_W then hold what it saw)."""
+        if isinstance(self._step, Drive):
+            status = self._drive(t, r, commands)
+            if status is None:
+                return "driving"
+            if status == "unreachable":
+                self._step = None
+                return "unreachable"
+            self._step = Look(shots(r.pose), t)
+        return "seen" if self._look_step(t, r, commands, tools) else "looking"
 
     # -- find_tables ----------------------------------------------------------------------
 
-    def find_tables(self, t, r, commands, tools):
+    def find_tables(self, t, r, commands, tools, goals):
         try:
             self.tables = find_tables(r.grid)
         except TableDetectionError as e:
             self.failure = f"no three tables on the map: {e}"
             self._note(t, self.failure)
-            return np.zeros(3), "no_tables"
+            return "no_tables"
         where = ", ".join(f"({s.center_xy[0]:.2f}, {s.center_xy[1]:.2f})" for s in self.tables)
         self._note(t, f"tables found at {where}")
         self._todo = list(range(len(self.tables)))
-        return np.zeros(3), "tables_found"
+        return "tables_found"
 
     # -- inspect_tables -------------------------------------------------------------------
 
-    def inspect_tables(self, t, r, commands, tools):
+    def inspect_tables(self, t, r, commands, tools, goals):
         s = tools.settings
         if self._step is None:
             if self.target is not None and self.source is not None:
-                return np.zeros(3), "target_found"
+                return "target_found"
             if not self._todo:
                 if self.target is None:
                     self.failure = "no empty table seen: no target table"
                 else:
                     self.failure = "no table with objects spread on it seen: no source table"
                 self._note(t, self.failure)
-                return np.zeros(3), "no_target"
+                return "no_target"
             # The nearest table left along the floor, from where the robot is now.
-            costs = _costs_from(r.grid, r.pose, s.goto)
-            views = {i: _cheapest(r.grid, costs, _around(self.tables[i].center_xy, s.view_distance_m))
+            costs = costs_from(r.grid, r.pose)
+            views = {i: cheapest(r.grid, costs, around(self.tables[i].center_xy, s.view_distance_m))
                      for i in self._todo}
             index = min(self._todo, key=lambda i: views[i][1])
             self._todo.remove(index)
@@ -205,20 +194,16 @@ class Manipulation:
             if views[index][0] is None:
                 self._note(t, f"table {index}: no view point reachable")
                 self._todo.pop(0)
-                return np.zeros(3), None
-            self._step = self._go(_facing(views[index][0], self.tables[index].center_xy))
-        if isinstance(self._step, GoTo):
-            twist, status = self._drive(t, r, tools, commands)
-            if status is None:
-                return twist, None
-            if status == "unreachable":
-                self._note(t, f"table {self._todo[0]}: view point unreachable")
-                self._todo.pop(0)
-                self._step = None
-                return np.zeros(3), None
-            self._step = Look(table_shots(r.pose, self.tables[self._todo[0]].center_xy, s), t)
-        if not self._look_step(t, r, commands, tools):
-            return np.zeros(3), None
+                return None
+            self._step = self._go(goals, facing(views[index][0], self.tables[index].center_xy))
+        table_xy = self.tables[self._todo[0]].center_xy
+        visit = self._visit(t, r, commands, tools, lambda pose: table_shots(pose, table_xy, s.table_view_angle_rad))
+        if visit == "unreachable":
+            self._note(t, f"table {self._todo[0]}: view point unreachable")
+            self._todo.pop(0)
+            return None
+        if visit != "seen":
+            return None
         index = self._todo.pop(0)
         table = self.tables[index]
         points = points_on_table(self._step.points_W, table.center_xy, top_z_m=TABLE_HEIGHT_M)
@@ -233,13 +218,13 @@ class Manipulation:
         elif role == "spread" and self.source is None:
             # Model it now, while the robot is there.
             self.source = index
-            self._views = model_view_poses(r.grid, r.pose, table.center_xy, s)
-            return np.zeros(3), "source_found"
-        return np.zeros(3), None
+            self._views = model_view_poses(r.grid, r.pose, table.center_xy, s.view_distance_m, s.model_views)
+            return "source_found"
+        return None
 
     # -- model_table ----------------------------------------------------------------------
 
-    def model_table(self, t, r, commands, tools):
+    def model_table(self, t, r, commands, tools, goals):
         s = tools.settings
         table = self.tables[self.source]
         if self._step is None:
@@ -251,26 +236,20 @@ class Manipulation:
                     f"{o.shape} h {o.height_m:.3f} at ({o.center_xyz[0]:.3f}, {o.center_xyz[1]:.3f})"
                     for o in self.objects))
                 if not self.objects:
-                    return np.zeros(3), "no_objects"
-                return np.zeros(3), ("objects_found" if self.target is not None else "modelled")
-            self._step = self._go(self._views.pop(0))
-        if isinstance(self._step, GoTo):
-            twist, status = self._drive(t, r, tools, commands)
-            if status is None:
-                return twist, None
-            if status == "unreachable":
-                self._step = None
-                return np.zeros(3), None
-            self._step = Look(table_shots(r.pose, table.center_xy, s), t)
-        if self._look_step(t, r, commands, tools):
+                    return "no_objects"
+                return "objects_found" if self.target is not None else "modelled"
+            self._step = self._go(goals, self._views.pop(0))
+        visit = self._visit(t, r, commands, tools,
+                            lambda pose: table_shots(pose, table.center_xy, s.table_view_angle_rad))
+        if visit == "seen":
             seen = points_on_table(self._step.points_W, table.center_xy, top_z_m=TABLE_HEIGHT_M)
             self.table_points[self.source] = np.vstack([self.table_points[self.source], seen])
             self._step = None
-        return np.zeros(3), None
+        return None
 
     # -- fetch ----------------------------------------------------------------------------
 
-    def fetch(self, t, r, commands, tools):
+    def fetch(self, t, r, commands, tools, goals):
         s = tools.settings
         if self._step is None:
             if self._arm_background is None:
@@ -278,25 +257,22 @@ class Manipulation:
             choice = self._choose_object(t, r, tools)
             if choice is None:
                 if self._arm_background is not None and not self._arm_background.step(t, commands):
-                    return np.zeros(3), None  # the arm's last motion first
-                return np.zeros(3), "nothing_left"
+                    return None  # the arm's last motion first
+                return "nothing_left"
             self._object, (base, staging) = choice
-            self._step = self._go(base, staging)
-        if isinstance(self._step, GoTo):
-            twist, status = self._drive(t, r, tools, commands)
-            if status is None:
-                return twist, None
-            if status == "unreachable":
-                self._note(t, f"object {self._object}: grasp pose unreachable")
-                self._give_up(self._object)
-                self._step = None
-                return np.zeros(3), None
-            self._step = Look(close_shots(r.pose, self.objects[self._object], tools.kinematics, s), t)
-        if not self._look_step(t, r, commands, tools):
-            return np.zeros(3), None
+            self._step = self._go(goals, base, staging)
+        obj = self.objects[self._object]
+        visit = self._visit(t, r, commands, tools,
+                            lambda pose: close_shots(pose, obj, tools.kinematics, s.close_view_angle_rad))
+        if visit == "unreachable":
+            self._note(t, f"object {self._object}: grasp pose unreachable")
+            self._give_up(self._object)
+            return None
+        if visit != "seen":
+            return None
         standing = self._refine(self._object, self._step.points_W, self._step.camera_xy, t)
         self._step = None
-        return np.zeros(3), ("at_object" if standing else None)
+        return "at_object" if standing else None
 
     def _choose_object(self, t, r, tools):
         """The nearest object not given up that has a clear base pose: (index, base pose)."""
@@ -305,11 +281,11 @@ class Manipulation:
         if s.max_objects is not None and self.placed >= s.max_objects:
             return None
         left = [i for i, o in enumerate(self.objects) if o is not None and self.attempts.get(i, 0) < s.max_attempts]
-        passable = np.isfinite(r.grid.costmap(s.goto.robot_radius_m))
+        passable = passable_floor(r.grid)
         for i in sorted(left, key=lambda i: np.linalg.norm(self.objects[i].center_xyz[:2] - r.pose[:2])):
             obj = self.objects[i]
             docked = docked_pose(r.grid, passable, table.center_xy, obj.center_xyz[:2],
-                                 grasp_approaches(obj, table.center_xy), s)
+                                 grasp_approaches(obj, table.center_xy), s.staging_m, s.min_clearance_m)
             if docked is not None:
                 return i, docked
             self._note(t, f"object {i}: no clear base pose beside the table")
@@ -353,7 +329,7 @@ class Manipulation:
 
     # -- pick -----------------------------------------------------------------------------
 
-    def pick(self, t, r, commands, tools):
+    def pick(self, t, r, commands, tools, goals):
         s = tools.settings
         obj = self.objects[self._object]
         table = self.tables[self.source]
@@ -367,7 +343,7 @@ class Manipulation:
             except IkFailure as e:
                 self._note(t, f"object {self._object}: no arm motion reaches it ({e})")
                 self._step = None
-                return np.zeros(3), "missed"
+                return "missed"
             self._todo = ["reach", "close"]
             self._step = ArmPlay([self._plan.to_pre_grasp, self._plan.approach], t)
         stage = self._todo[0]
@@ -376,68 +352,68 @@ class Manipulation:
                 self._todo.pop(0)
                 commands.gripper_m = ym.GRIPPER_CLOSED_M
                 self._step = Wait(t + s.close_s)
-            return np.zeros(3), None
+            return None
         if stage == "close":  # then the check, from the fingers' opening
             commands.gripper_m = ym.GRIPPER_CLOSED_M
             if not self._step.step(t):
-                return np.zeros(3), None
+                return None
             verdict = grasping.grasp_check(r.gripper_opening, min(obj.footprint_m))
             self._note(t, f"object {self._object}: fingers at {r.gripper_opening * 1e3:.1f} mm: {verdict}")
             if verdict != "held":
                 self._todo = ["back_out"]
                 self._step = ArmPlay([self._plan.retreat], t)
                 commands.gripper_m = ym.GRIPPER_OPEN_M
-                return np.zeros(3), None
+                return None
             self._todo = ["lift"]
             self._step = ArmPlay([self._plan.lift, self._plan.to_carry], t)
-            return np.zeros(3), None
+            return None
         done = self._step.step(t, commands)
         if stage == "back_out":
             commands.gripper_m = ym.GRIPPER_OPEN_M
             if done:
                 self._step = None
-                return np.zeros(3), "missed"
-            return np.zeros(3), None
+                return "missed"
+            return None
         if done:  # lifted and in the carry pose
             if r.gripper_opening < grasping.HELD_MIN_OPENING_M:
                 self._note(t, f"object {self._object}: slipped out while lifting")
                 self._step = None
                 commands.gripper_m = ym.GRIPPER_OPEN_M
-                return np.zeros(3), "missed"
+                return "missed"
             self._step = None
-            return np.zeros(3), "grasped"
-        return np.zeros(3), None
+            return "grasped"
+        return None
 
     # -- carry ----------------------------------------------------------------------------
 
-    def carry(self, t, r, commands, tools):
+    def carry(self, t, r, commands, tools, goals):
         s = tools.settings
         target = self.tables[self.target]
         if self._step is None:
             if self._spots is None:
-                passable = np.isfinite(r.grid.costmap(s.goto.robot_radius_m))
-                self._spots = place_plan(r.grid, passable, target.center_xy, len(self.objects), s)
+                self._spots = place_plan(r.grid, passable_floor(r.grid), target.center_xy, len(self.objects),
+                                         s.place_radius_m, s.staging_m, s.min_clearance_m)
                 self._note(t, f"target table: {len(self._spots)} place spots with a clear base pose")
             if self.placed >= len(self._spots):
                 self.failure = "no clear base pose beside the target table for another object"
                 self._note(t, self.failure)
-                return np.zeros(3), "unreachable"
+                return "unreachable"
             spot, yaw, base, staging = self._spots[self.placed]
             self._place = (spot, yaw)
-            self._step = self._go(base, staging)
-        twist, status = self._drive(t, r, tools, commands)
+            self._step = self._go(goals, base, staging)
+        status = self._drive(t, r, commands)
         if status == "arrived":
             self._step = None
-            return np.zeros(3), "at_place"
+            return "at_place"
         if status == "unreachable":
             self.failure = "the target table's place pose is unreachable"
             self._note(t, self.failure)
-            return np.zeros(3), "unreachable"
-        return twist, None
+            return "unreachable"
+        return None
 
     # -- place ----------------------------------------------------------------------------
 
-    def place(self, t, r, commands, tools):
+    def place(self, t, r, commands, tools, goals):
         s = tools.settings
         obj = self.objects[self._object]
         if self._step is None:
@@ -449,7 +425,7 @@ class Manipulation:
             except IkFailure as e:
                 self.failure = f"no arm motion places the object: {e}"
                 self._note(t, self.failure)
-                return np.zeros(3), "unreachable"
+                return "unreachable"
             self._todo = ["lower", "open", "leave"]
             self._step = ArmPlay([self._plan.to_pre_place, self._plan.lower], t)
         stage = self._todo[0]
@@ -459,13 +435,13 @@ class Manipulation:
                 self._todo.pop(0)
                 commands.gripper_m = ym.GRIPPER_OPEN_M
                 self._step = Wait(t + s.open_s)
-            return np.zeros(3), None
+            return None
         if stage == "open":
             commands.gripper_m = ym.GRIPPER_OPEN_M
             if self._step.step(t):
                 self._todo.pop(0)
                 self._step = ArmPlay([self._plan.retreat], t, settle_s=0.0)
-            return np.zeros(3), None
+            return None
         if self._step.step(t, commands):
             # The arm goes to rest while the base backs out and drives on (the base moves away
             # from the table, so the arm's clearance only grows).
@@ -475,139 +451,5 @@ class Manipulation:
             self.objects[self._object] = None
             self._give_up(self._object)
             self._step = None
-            return np.zeros(3), "placed"
-        return np.zeros(3), None
-
-
-# ---------------------------------------------------------------------------------------
-# Where to stand and where to look
-
-
-def _costs_from(grid, pose, s: GoToSettings):
-    return cost_to_go(grid.costmap(s.robot_radius_m), grid.world_to_cell(pose[:2]), grid.resolution_m).costs
-
-
-def _around(table_xy, distance_m: float, count: int = 24) -> np.ndarray:
-    """Points evenly around a table's centre, `distance_m` from it."""
-    a = np.linspace(-math.pi, math.pi, count, endpoint=False)
-    return np.asarray(table_xy) + distance_m * np.stack([np.cos(a), np.sin(a)], axis=1)
-
-
-def _cheapest(grid, costs, points):
-    """The point of the cheapest reachable cell and its cost, or (None, inf)."""
-    cells = grid.world_to_cell(points)
-    inside = grid.contains(cells)
-    cost = np.full(len(points), math.inf)
-    cost[inside] = costs[cells[inside, 0], cells[inside, 1]]
-    best = int(np.argmin(cost))
-    return (points[best], float(cost[best])) if np.isfinite(cost[best]) else (None, math.inf)
-
-
-def _facing(p, table_xy) -> np.ndarray:
-    return np.array([p[0], p[1], math.atan2(table_xy[1] - p[1], table_xy[0] - p[0])])
-
-
-def model_view_poses(grid, pose, table_xy, s: ManipulationSettings) -> list:
-    """View poses at the other sides of a table (evenly around it from where the robot is),
-    those on reachable floor."""
-    costs = _costs_from(grid, pose, s.goto)
-    a0 = math.atan2(pose[1] - table_xy[1], pose[0] - table_xy[0])
-    poses = []
-    for k in range(1, s.model_views):
-        for da in (0.0, 0.3, -0.3, 0.6, -0.6):  # the side itself, or as near it as is reachable
-            a = a0 + 2 * math.pi * k / s.model_views + da
-            p = np.asarray(table_xy) + s.view_distance_m * np.array([math.cos(a), math.sin(a)])
-            if _cheapest(grid, costs, p[None])[0] is not None:
-                poses.append(_facing(p, table_xy))
-                break
-    return poses
-
-
-def table_shots(pose, table_xy, s: ManipulationSettings) -> list[Shot]:
-    """Narrow shots side by side across a table, from where the robot stands."""
-    d = table_xy - np.asarray(pose[:2])
-    distance = float(np.linalg.norm(d))
-    bearing = wrap_angle(math.atan2(d[1], d[0]) - pose[2])
-    half = math.asin(min(1.0, 0.45 / max(distance, 0.46)))
-    return sweep(float(bearing), half, s.table_view_angle_rad)
-
-
-def close_shots(pose, obj, kinematics, s: ManipulationSettings) -> list[Shot]:
-    """One narrow shot at an object, and one each side of it."""
-    camera_B = kinematics.camera_in_base(0.0).translation()
-    c, sn = math.cos(pose[2]), math.sin(pose[2])
-    d = obj.center_xyz[:2] - np.asarray(pose[:2])
-    local = np.array([c * d[0] + sn * d[1], -sn * d[0] + c * d[1]]) - camera_B[:2]
-    yaw = math.atan2(local[1], local[0])
-    a = s.close_view_angle_rad
-    return [Shot(float(wrap_angle(yaw + k * 0.6 * a)), a) for k in (0, -1, 1)]
-
-
-def docking(grid, passable, base, table_xy, s: ManipulationSettings):
-    """Where the base turns before it docks at `base` (x, y, yaw) beside a table: a point on
-    passable floor (the route can end there and the base can turn there) from which the
-    straight docking move keeps the chassis, at the docked yaw, `min_clearance_m` from
-    everything mapped. Straight out from the table first; beside a wall, out at a slant or
-    along the table's side (a sideways or a forward docking move). None if none is clear."""
-    out = np.asarray(base[:2]) - np.asarray(table_xy)
-    out /= np.linalg.norm(out)
-    for turn in np.radians([0, 45, -45, 90, -90]):
-        c, sn = math.cos(turn), math.sin(turn)
-        direction = np.array([c * out[0] - sn * out[1], sn * out[0] + c * out[1]])
-        for distance in (s.staging_m, s.staging_m + 0.1, s.staging_m + 0.2, s.staging_m + 0.3):
-            staging = np.asarray(base[:2]) + distance * direction
-            cell = grid.world_to_cell(staging)
-            if not (grid.contains(cell) and passable[tuple(cell)]):
-                continue
-            line = [np.array([*(base[:2] + k / 4 * (staging - base[:2])), base[2]]) for k in range(5)]
-            if min(footprint_clearance_m(grid, p) for p in line) >= s.min_clearance_m:
-                return staging
-    return None
-
-
-def docked_pose(grid, passable, table_xy, object_xy, approach_yaws, s: ManipulationSettings):
-    """A base pose (x, y, yaw) beside the table from which the arm reaches object_xy sideways
-    along one of `approach_yaws` (tried in order, left side then right), and its staging
-    point (see `docking`); None if none is clear."""
-    for yaw in approach_yaws:
-        for side in ("left", "right"):
-            try:
-                base = grasping.base_pose_beside(table_xy, object_xy, yaw, side=side)
-            except ValueError:
-                continue
-            pose = base.as_array()
-            staging = docking(grid, passable, pose, table_xy, s)
-            if staging is not None:
-                return pose, staging
-    return None
-
-
-def grasp_approaches(obj, table_xy) -> list[float]:
-    """Approach yaws for an object, the best first: a box along one of its face normals (the
-    nearest to the table's centre first), a cylinder towards the table's centre or up to 40
-    deg either side of it (a wall may stand behind the straight way)."""
-    first = grasping.approach_yaw(obj.center_xyz[:2], obj.shape, obj.yaw_rad, table_xy)
-    if obj.shape == "box":
-        return sorted((first + k * math.pi / 2 for k in range(4)),
-                      key=lambda a: abs(wrap_angle(a - grasping.approach_yaw(obj.center_xyz[:2], "cylinder", None,
-                                                                             table_xy))))[:3]
-    return [first + math.radians(d) for d in (0, 20, -20, 40, -40)]
-
-
-def place_plan(grid, passable, table_xy, count: int, s: ManipulationSettings) -> list:
-    """(spot, approach yaw, base pose, staging) for up to `count` objects on the target table:
-    spots spread evenly round it (grasping.place_spots), the pattern turned so that as many
-    as can be have a clear docked pose (walls may stand near a side of the table)."""
-    best = []
-    for k in range(12):
-        plan = []
-        for spot in grasping.place_spots(table_xy, count, s.place_radius_m, first_bearing_rad=2 * math.pi * k / (12 * count)):
-            yaw = math.atan2(table_xy[1] - spot[1], table_xy[0] - spot[0])
-            docked = docked_pose(grid, passable, table_xy, spot, [yaw], s)
-            if docked is not None:
-                plan.append((np.asarray(spot, dtype=float), yaw, *docked))
-        if len(plan) > len(best):
-            best = plan
-        if len(best) == count:
-            break
-    return best
+            return "placed"
+        return None

@@ -1,10 +1,14 @@
 """The MissionStateMachine system: the mission's phase and its data, as discrete updates.
 
-Its abstract state is a `Mission`: the phase (see transitions.py for the table) and each
-phase's memory. Every control period, after the estimator and the mapper (ticks.py), it runs
-the current phase's handler on the estimated pose and the map; a handler returns the command
-and, when its phase is over, an event, which the transition table turns into the next phase.
-The commands are outputs of its state, so the plant never calls into Python.
+Its abstract state is a `Mission`: the phase (see transitions.py for the table), each phase's
+memory and the goal it gives the planner. Every control period, after the estimator and the
+mapper and before the planner (ticks.py), it runs the current phase's handler on the
+estimated pose, the map and the planner's status; a handler returns an event when its phase
+is over, which the transition table turns into the next phase. It decides where the base
+should be; the planner (planning/planner.py) plans and drives: localize asks it to wander,
+explore to explore (the planner chooses the frontiers, and says "explored" when none is left),
+the manipulation phases for poses. Its outputs are copies of its state, so the plant never
+calls into Python.
 
 With `manipulation` (the whole mission) it goes on after navigation_finished through the
 manipulation phases (mission/manipulate.py): it then also reads the arm's and gripper's
@@ -19,24 +23,24 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from youbot_drake import ticks
-from youbot_drake.autonomy.mission.explore import Explorer, ExploreSettings
-from youbot_drake.autonomy.mission.localize import is_localized, wander
-from youbot_drake.autonomy.mission.manipulate import Commands, Manipulation, Tools
+from youbot_drake.autonomy.mission.localize import LocalizeSettings, is_localized
+from youbot_drake.autonomy.mission.manipulate import Manipulation, Tools
+from youbot_drake.autonomy.mission.steps import Commands
 from youbot_drake.autonomy.mission.transitions import FINAL_PHASES, INITIAL_PHASE, next_phase
+from youbot_drake.autonomy.planning.planner import PlannerGoal, PlannerStatus
 
 MANIPULATION_PHASES = ("find_tables", "inspect_tables", "model_table", "fetch", "pick", "carry", "place")
 
 
 @dc.dataclass
 class Readings:
-    """What the mission reads each tick: the estimate, the map and the raw scan."""
+    """What the mission reads each tick: the estimate, the map, and the planner's status (of
+    the last goal the planner has taken up: compare its goal_id with the goal's)."""
 
     pose: np.ndarray
     covariance: np.ndarray
     grid: object
-    angles: np.ndarray
-    ranges: np.ndarray
-    hit: np.ndarray
+    status: PlannerStatus
     # The whole mission only: encoders and the depth camera.
     arm_q: np.ndarray | None = None
     gripper_opening: float = float("nan")
@@ -46,12 +50,11 @@ class Readings:
 
 
 class Mission:
-    """The phase, the phases' memory, the last command, and a log of phase changes."""
+    """The phase, the phases' memory, the planner's goal, and a log of phase changes."""
 
-    def __init__(self, explore: ExploreSettings, resolution_m: float, manipulate: bool = False):
+    def __init__(self, manipulate: bool = False):
         self.phase = INITIAL_PHASE
-        self.explorer = Explorer(explore, resolution_m)
-        self.drive = np.zeros(3)
+        self.goal = PlannerGoal(1, "wander")  # localize: no map to plan on yet
         self.history = [(0.0, INITIAL_PHASE)]
         self.manipulate = manipulate
         # Only the whole mission carries these: Drake deep-copies this state every tick.
@@ -64,41 +67,54 @@ class Mission:
             return not self.manipulate
         return self.phase in FINAL_PHASES
 
-    def tick(self, t: float, readings: Readings, settings: ExploreSettings, tools: Tools | None = None) -> None:
+    def go(self, pose, staging_xy=None, undock_xy=None) -> int:
+        """Gives the planner a new pose goal; returns its id."""
+        self._request("pose", _as_tuple(pose), _as_tuple(staging_xy), _as_tuple(undock_xy))
+        return self.goal.id
+
+    def stop(self) -> None:
+        if self.goal.kind != "stop":
+            self._request("stop")
+
+    def _request(self, kind: str, pose=None, staging_xy=None, undock_xy=None) -> None:
+        self.goal = PlannerGoal(self.goal.id + 1, kind, pose, staging_xy, undock_xy)
+
+    def tick(self, t: float, readings: Readings, settings: LocalizeSettings, tools: Tools | None = None) -> None:
         if self.phase in MANIPULATION_PHASES:
-            handler = getattr(self.manipulation, self.phase)
-            self.drive, event = handler(t, readings, self.commands, tools)
+            event = getattr(self.manipulation, self.phase)(t, readings, self.commands, tools, self)
         else:
-            event = getattr(self, f"_{self.phase}")(t, readings, settings)
+            event = getattr(self, f"_{self.phase}")(readings, settings)
         if event is not None:
             self.phase = next_phase(self.phase, event)
             self.history.append((t, self.phase))
+            if self.phase == "explore":
+                self._request("explore")
+            else:  # a manipulation phase asks for its poses itself
+                self.stop()
 
-    def _localize(self, t, r: Readings, settings):
-        if is_localized(r.pose, r.covariance, settings.localize):
-            self.drive = np.zeros(3)
-            return "localized"
-        self.drive = wander(r.angles, r.ranges, r.hit, settings.localize)
-        return None
+    def _localize(self, r: Readings, settings):
+        return "localized" if is_localized(r.pose, r.covariance, settings) else None
 
-    def _explore(self, t, r: Readings, settings):
-        self.drive, finished = self.explorer.step(r.grid, r.pose, t, settings)
-        return "no_reachable_frontier" if finished else None
+    def _explore(self, r: Readings, settings):
+        explored = r.status.goal_id == self.goal.id and r.status.state == "explored"
+        return "no_reachable_frontier" if explored else None
 
-    def _navigation_finished(self, t, r: Readings, settings):
-        self.drive = np.zeros(3)
+    def _navigation_finished(self, r: Readings, settings):
         return "manipulate" if self.manipulate else None
 
-    def _done(self, t, r: Readings, settings):
-        self.drive = np.zeros(3)
+    def _done(self, r: Readings, settings):
         return None
 
     _failed = _done
 
 
+def _as_tuple(values):
+    return None if values is None else tuple(float(v) for v in values)
+
+
 class MissionStateMachine(LeafSystem):
-    """Inputs `pose` [x, y, yaw], `covariance` [9], `grid` (the mapper's) and the lidar's
-    `hokuyo.angles`, `hokuyo.ranges`, `hokuyo.hit`. Output `youbot.drive_command`.
+    """Inputs `pose` [x, y, yaw], `covariance` [9], `grid` (the mapper's) and `status` (the
+    planner's PlannerStatus). Output `goal` (a PlannerGoal, for the planner).
 
     With `manipulation` (a mission.manipulate.Tools), also inputs
     `youbot.arm_position_measured` [5], `youbot.gripper_opening_measured` [1],
@@ -106,23 +122,21 @@ class MissionStateMachine(LeafSystem):
     outputs `youbot.arm_command` [5], `youbot.gripper_command` [1], `youbot.camera_yaw_command`
     [1], `camera.view_angle` [1], `camera.capture` [1]."""
 
-    def __init__(self, period_s: float, resolution_m: float, explore: ExploreSettings = ExploreSettings(),
-                 num_rays: int = 512, manipulation: Tools | None = None, num_camera_points: int = 32 * 32):
+    def __init__(self, period_s: float, localize: LocalizeSettings = LocalizeSettings(),
+                 manipulation: Tools | None = None, num_camera_points: int = 32 * 32):
         super().__init__()
-        self._settings = explore
+        self._settings = localize
         self._tools = manipulation
         self._pose = self.DeclareVectorInputPort("pose", 3)
         self._covariance = self.DeclareVectorInputPort("covariance", 9)
         self._grid = self.DeclareAbstractInputPort("grid", AbstractValue.Make(object()))
-        self._scan = [self.DeclareVectorInputPort(f"hokuyo.{n}", num_rays) for n in ("angles", "ranges", "hit")]
-        mission = Mission(explore, resolution_m, manipulate=manipulation is not None)
+        self._status = self.DeclareAbstractInputPort("status", AbstractValue.Make(PlannerStatus(0, "idle")))
+        mission = Mission(manipulate=manipulation is not None)
         self._mission = self.DeclareAbstractState(AbstractValue.Make(mission))
+        self._goal = self.DeclareAbstractState(AbstractValue.Make(mission.goal))
         self._timer = ticks.TickTimer(self)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, ticks.DECISION_S, self._update)
-        state = {self.abstract_state_ticket(self._mission)}
-        self.DeclareVectorOutputPort("youbot.drive_command", 3,
-                                     lambda context, out: out.SetFromVector(self.mission(context).drive),
-                                     prerequisites_of_calc=state)
+        self.DeclareStateOutputPort("goal", self._goal)
         self._encoders = []
         if manipulation is None:
             return
@@ -137,6 +151,7 @@ class MissionStateMachine(LeafSystem):
             "camera.view_angle": (1, lambda c: [c.camera.view_angle_rad]),
             "camera.capture": (1, lambda c: [c.camera.capture]),
         }
+        state = {self.abstract_state_ticket(self._mission)}
         for name, (size, value) in outputs.items():
             self.DeclareVectorOutputPort(
                 name, size, lambda context, out, value=value: out.SetFromVector(value(self.mission(context).commands)),
@@ -150,10 +165,11 @@ class MissionStateMachine(LeafSystem):
         start = time.perf_counter()
         mission = state.get_mutable_abstract_state(self._mission).get_value()
         readings = Readings(self._pose.Eval(context), self._covariance.Eval(context), self._grid.Eval(context),
-                            *(port.Eval(context) for port in self._scan))
+                            self._status.Eval(context))
         if self._encoders and mission.phase in MANIPULATION_PHASES:
             arm, gripper, camera_yaw, points, count = (port.Eval(context) for port in self._encoders)
             readings = dc.replace(readings, arm_q=arm, gripper_opening=float(gripper[0]), camera_yaw=float(camera_yaw[0]),
                                   camera_points=points, capture_count=float(count[0]))
         mission.tick(context.get_time(), readings, self._settings, self._tools)
+        state.get_mutable_abstract_state(self._goal).set_value(mission.goal)
         self._timer.record(state, start)

@@ -29,6 +29,7 @@ from scipy.spatial import ConvexHull, QhullError, cKDTree
 from sklearn.cluster import DBSCAN
 
 from youbot_drake.autonomy.perception.tables import TABLE_HEIGHT_M
+from youbot_drake.planar import rotate
 
 # The course's objects: a box's base side and a cylinder's diameter, m.
 OBJECT_SIDE_M = 0.05
@@ -139,7 +140,7 @@ def estimate_object(points: np.ndarray, table_top_z_m: float = TABLE_HEIGHT_M, c
     xy = points[:, :2]
     center_xy, (along, across), angle, fill = min_area_rectangle(xy)
     # Sides seen short of the known base side: lengthened to it (see the module).
-    axes = np.array([[math.cos(angle), math.sin(angle)], [-math.sin(angle), math.cos(angle)]])
+    axes = rotate(np.eye(2), angle)  # the rectangle's sides' directions, as rows
     sides = [along, across]
     for i in range(2):
         if sides[i] < side_m:
@@ -179,17 +180,16 @@ def min_area_rectangle(xy: np.ndarray):
         return vertices.mean(axis=0), (0.0, 0.0), 0.0, 0.0
     edges = np.roll(vertices, -1, axis=0) - vertices
     angles = np.unique(np.arctan2(edges[:, 1], edges[:, 0]) % (math.pi / 2))
-    c, s = np.cos(angles)[:, None], np.sin(angles)[:, None]
-    u = vertices[None, :, 0] * c + vertices[None, :, 1] * s  # along each candidate direction
-    v = -vertices[None, :, 0] * s + vertices[None, :, 1] * c
+    # The hull in the frame of each candidate direction: u along it, v across.
+    local = rotate(vertices[None], -angles[:, None])
+    u, v = local[..., 0], local[..., 1]
     extent_u = u.max(axis=1) - u.min(axis=1)
     extent_v = v.max(axis=1) - v.min(axis=1)
     best = int(np.argmin(extent_u * extent_v))
     angle = float(angles[best])
     mid_u = (u[best].max() + u[best].min()) / 2
     mid_v = (v[best].max() + v[best].min()) / 2
-    center = np.array([mid_u * math.cos(angle) - mid_v * math.sin(angle),
-                       mid_u * math.sin(angle) + mid_v * math.cos(angle)])
+    center = rotate(np.array([mid_u, mid_v]), angle)
     rect_area = extent_u[best] * extent_v[best]
     fill = float(area / rect_area) if rect_area > 0 else 0.0
     return center, (float(extent_u[best]), float(extent_v[best])), angle, fill

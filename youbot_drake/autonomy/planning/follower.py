@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from youbot_drake.planar import wrap_angle
+from youbot_drake.planar import rotate, wrap_angle
 
 
 @dc.dataclass(frozen=True)
@@ -75,7 +75,5 @@ def follow(path_xy, pose, settings: FollowerSettings = FollowerSettings()):
     speed = settings.max_speed_m_s * view * min(1.0, to_goal / settings.slow_radius_m)
     speed = max(speed, 0.05 * view)  # creep to the goal rather than stall short of it
     direction = way / np.linalg.norm(way)
-    c, s_ = math.cos(yaw), math.sin(yaw)
-    forward = c * direction[0] + s_ * direction[1]
-    leftward = -s_ * direction[0] + c * direction[1]
+    forward, leftward = rotate(direction, -yaw)
     return np.array([speed * forward, speed * leftward, yaw_rate]), False

@@ -21,15 +21,22 @@ import numpy as np
 from skimage.graph import MCP_Geometric
 
 from youbot_drake.autonomy.mapping.occupancy_grid import SOFT_COST_DECAY_M, SOFT_COST_WEIGHT, OccupancyGrid
+from youbot_drake.youbot_model import CHASSIS_RADIUS_M
 from youbot_drake.autonomy.planning.frontiers import Frontier, frontier_mask, frontier_regions
+
+
+# The costmap keeps the base's centre this far (m) from anything mapped: 5 cm more than the
+# disc the chassis sweeps when it turns. The course's doorways and corridors are 1.9-2 m wide
+# and there is room around every table, so the margin costs no route.
+PLANNING_RADIUS_M = CHASSIS_RADIUS_M + 0.05
 
 
 @dc.dataclass
 class ExplorationSettings:
     """What the exploration planner weighs; lengths and costs in m (costs: weighted metres)."""
 
-    # The costmap (OccupancyGrid.costmap): the robot's circumscribed radius (0.58 x 0.38 m chassis).
-    robot_radius_m: float = 0.35
+    # The costmap's clearance (OccupancyGrid.costmap).
+    robot_radius_m: float = PLANNING_RADIUS_M
     soft_cost_weight: float = SOFT_COST_WEIGHT
     soft_cost_decay_m: float = SOFT_COST_DECAY_M
     # Frontier regions smaller than this are ignored (0.4 m of frontier at 0.05 m).

@@ -1,28 +1,22 @@
-"""The explore phase: drive to the next frontier until no reachable frontier is left.
+"""Frontier exploration: drive to the next frontier until no reachable frontier is left.
 
-Every replan period (or when a goal is reached or given up) it asks the grid planner for the
-next goal (one Dijkstra from the robot prices every frontier), smooths the path for the
-holonomic base and follows it. A goal the robot makes no progress towards for a while is
-blacklisted, so a frontier it cannot reach (behind a gap narrower than the robot, say) does
-not hold the exploration up. Its memory is small (cells and waypoints, no search results),
-so it sits in the mission system's state cheaply.
+The planner (planning/planner.py) runs this for an "explore" goal. Every replan period (or
+when a goal is reached or given up) it asks the grid planner for the next goal (one Dijkstra
+from the robot prices every frontier), smooths the path for the holonomic base and follows it.
+A goal the robot makes no progress towards for a while is blacklisted, so a frontier it cannot
+reach (behind a gap narrower than the robot, say) does not hold the exploration up. Its memory
+is small (cells and waypoints, no search results), so it sits in the planner system's state
+cheaply.
 """
 
 import dataclasses as dc
 
 import numpy as np
 
-from youbot_drake.autonomy.mission.goto import GoToSettings, hold
-from youbot_drake.autonomy.mission.localize import LocalizeSettings
 from youbot_drake.autonomy.planning.follower import FollowerSettings, follow
+from youbot_drake.autonomy.planning.goto import GoToSettings, hold
 from youbot_drake.autonomy.planning.grid_planner import Blacklist, ExplorationSettings, next_goal
 from youbot_drake.autonomy.planning.smoothing import roomy_cells, smooth_path, waypoints_to_world
-
-
-def _planner_settings() -> ExplorationSettings:
-    # 5 cm more than the chassis' circumscribed radius (0.345 m): the course's doorways and
-    # corridors are 1.9-2 m wide and there is room around every table, so it costs no route.
-    return ExplorationSettings(robot_radius_m=0.40)
 
 
 # Sliding out from too near a wall: slowly, as a docking move.
@@ -31,9 +25,8 @@ ESCAPE = GoToSettings()
 
 @dc.dataclass
 class ExploreSettings:
-    planner: ExplorationSettings = dc.field(default_factory=_planner_settings)
+    planner: ExplorationSettings = dc.field(default_factory=ExplorationSettings)
     follower: FollowerSettings = dc.field(default_factory=FollowerSettings)
-    localize: LocalizeSettings = dc.field(default_factory=LocalizeSettings)
     # Replan this often (s): the map grows as the robot drives, and frontiers close.
     replan_period_s: float = 1.0
     # Smoothed segments keep this much more clearance (m) than the planner's radius where they
@@ -46,7 +39,7 @@ class ExploreSettings:
 
 
 class Explorer:
-    """The explore phase's memory. Settings are passed in, not kept: Drake copies this state
+    """An exploration's memory. Settings are passed in, not kept: Drake copies this state
     every tick, so it holds only what changes."""
 
     def __init__(self, settings: ExploreSettings, resolution_m: float):
@@ -67,8 +60,8 @@ class Explorer:
             if not self._plan(grid, pose, t, s):
                 return np.zeros(3), True
         if self.escape_xy is not None:
-            # Too near a wall to turn on the spot (the chassis' corners sweep 0.345 m): slide
-            # straight out first, without turning.
+            # Too near a wall to turn on the spot (the chassis' corners sweep
+            # youbot_model.CHASSIS_RADIUS_M): slide straight out first, without turning.
             if np.linalg.norm(self.escape_xy - np.asarray(pose[:2])) > 0.05:
                 return hold(np.asarray(pose, dtype=float), self.escape_xy, float(pose[2]), ESCAPE), False
             self.escape_xy = None

@@ -2,9 +2,9 @@
 
 The poses manipulation needs (the base beside a table, within the arm's reach of an object)
 lie closer to the table than the planner's clearance (the costmap keeps the base centre
-0.40 m from anything seen). So the route ends at a staging point further out, where the base
+grid_planner.PLANNING_RADIUS_M from anything seen). So the route ends at a staging point further out, where the base
 has room to turn; it turns to the goal's yaw there, then docks: a slow straight move (the base
-is holonomic) that the caller has checked beforehand with `footprint_clearance_m`.
+is holonomic) that the caller has checked beforehand (mission/base_poses.py).
 """
 
 import dataclasses as dc
@@ -12,21 +12,17 @@ import math
 
 import numpy as np
 
-from youbot_drake.planar import wrap_angle
+from youbot_drake.planar import rotate, wrap_angle
 from youbot_drake.autonomy.planning.follower import FollowerSettings, follow
-from youbot_drake.autonomy.planning.grid_planner import cost_to_go, nearest_passable
+from youbot_drake.autonomy.planning.grid_planner import PLANNING_RADIUS_M, cost_to_go, nearest_passable
 from youbot_drake.autonomy.planning.smoothing import roomy_cells, smooth_path, waypoints_to_world
-
-# The chassis (YOUBOT.md): 0.58 x 0.38 m.
-CHASSIS_HALF_LENGTH_M = 0.29
-CHASSIS_HALF_WIDTH_M = 0.19
 
 
 @dc.dataclass(frozen=True)
 class GoToSettings:
     follower: FollowerSettings = dc.field(default_factory=FollowerSettings)
     # The route's clearance (m), as exploration's, and the smoothed route's extra margin.
-    robot_radius_m: float = 0.40
+    robot_radius_m: float = PLANNING_RADIUS_M
     smoothing_margin_m: float = 0.1
     # A staging point off the passable floor is replaced by the nearest passable cell this near.
     staging_search_m: float = 0.4
@@ -104,9 +100,8 @@ def hold(pose, xy, yaw: float, s: GoToSettings) -> np.ndarray:
     speed = np.linalg.norm(velocity)
     if speed > s.dock_speed_m_s:
         velocity *= s.dock_speed_m_s / speed
-    c, sn = math.cos(pose[2]), math.sin(pose[2])
     yaw_rate = float(np.clip(s.gain_per_s * 2.0 * wrap_angle(yaw - pose[2]), -s.max_yaw_rate_rad_s, s.max_yaw_rate_rad_s))
-    return np.array([c * velocity[0] + sn * velocity[1], -sn * velocity[0] + c * velocity[1], yaw_rate])
+    return np.array([*rotate(velocity, -pose[2]), yaw_rate])
 
 
 def route(grid, start_xy, goal_xy, s: GoToSettings):
@@ -125,20 +120,3 @@ def route(grid, start_xy, goal_xy, s: GoToSettings):
     if reachable:
         waypoints[-1] = goal_xy
     return waypoints
-
-
-def footprint_clearance_m(grid, pose, max_m: float = 0.5) -> float:
-    """The smallest distance (m) from the chassis rectangle at pose to an occupied cell of the
-    map (up to max_m; negative inside)."""
-    occupied = grid.cell_to_world(np.argwhere(grid.occupied()))
-    if len(occupied) == 0:
-        return max_m
-    c, sn = math.cos(pose[2]), math.sin(pose[2])
-    d = occupied - np.asarray(pose[:2], dtype=float)
-    near = np.abs(d).max(axis=1) < max_m + CHASSIS_HALF_LENGTH_M
-    local = np.stack([c * d[near, 0] + sn * d[near, 1], -sn * d[near, 0] + c * d[near, 1]], axis=1)
-    if len(local) == 0:
-        return max_m
-    outside = np.abs(local) - (CHASSIS_HALF_LENGTH_M, CHASSIS_HALF_WIDTH_M)
-    distance = np.linalg.norm(np.maximum(outside, 0.0), axis=1) + np.minimum(outside.max(axis=1), 0.0)
-    return float(min(distance.min() - grid.resolution_m / 2, max_m))

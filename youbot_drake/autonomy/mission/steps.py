@@ -1,7 +1,12 @@
-"""Looking with the depth camera: a series of shots, each a camera yaw and a view angle.
+"""The manipulation phases' small steps: look with the camera, play arm motions, wait, drive.
 
-The camera turns on its own yaw joint and its view angle can narrow (the course's
-`rgbdSensor`: pi/4 wide, down to pi/64 for precise looks). A shot waits for the joint to
+Each is a piece of a phase's memory stepped once a control tick; `Commands` holds what they
+command besides the drive (the arm, the gripper, the camera). The drive itself is the
+planner's: a `Drive` step waits for it.
+
+Looking: a series of shots (mission/shots.py), each a camera yaw and a view angle. The
+camera turns on its own yaw joint and its view angle can narrow (the course's `rgbdSensor`:
+pi/4 wide, down to pi/64 for precise looks). A shot waits for the joint to
 settle on its yaw, asks for a capture (the camera's `capture` counter), waits for the frame
 and turns its points into the world frame with the robot's estimated pose, which is held
 still meanwhile. The 32 x 32 depth image of a narrow shot is dense: at pi/12 and 1 m a pixel
@@ -13,11 +18,7 @@ import math
 
 import numpy as np
 
-
-@dc.dataclass(frozen=True)
-class Shot:
-    camera_yaw_rad: float
-    view_angle_rad: float
+from youbot_drake import youbot_model as ym
 
 
 @dc.dataclass(frozen=True)
@@ -36,8 +37,17 @@ class CameraCommand:
     capture: int = 0
 
 
+@dc.dataclass
+class Commands:
+    """The robot's commands besides the drive: arm angles, gripper opening, camera."""
+
+    arm: np.ndarray = dc.field(default_factory=lambda: np.array(ym.REST_POSE_RAD))
+    gripper_m: float = ym.GRIPPER_OPEN_M
+    camera: CameraCommand = dc.field(default_factory=CameraCommand)
+
+
 class Look:
-    """Takes `shots` in turn; `step` returns True when all are taken; `points_W` (k, 3) holds
+    """Takes `shots` (mission.shots.Shot) in turn; `step` returns True when all are taken; `points_W` (k, 3) holds
     what they saw (NaN-free)."""
 
     def __init__(self, shots, started_at: float):
@@ -85,9 +95,39 @@ class Look:
         self.requested_count = None
 
 
-def sweep(center_yaw_rad: float, half_width_rad: float, view_angle_rad: float) -> list[Shot]:
-    """Shots side by side (a tenth overlapping) that cover center +/- half_width."""
-    step = 0.9 * view_angle_rad
-    n = max(1, int(math.ceil((2 * half_width_rad - view_angle_rad) / step)) + 1)
-    first = center_yaw_rad - (n - 1) * step / 2
-    return [Shot(float(first + k * step), view_angle_rad) for k in range(n)]
+class ArmPlay:
+    """Plays arm motions one after the other, then holds the last pose for `settle_s`."""
+
+    def __init__(self, motions, t0: float, settle_s: float = 0.3):
+        self.motions = list(motions)
+        self.t0 = t0
+        self.settle_s = settle_s
+
+    def step(self, t: float, commands: Commands) -> bool:
+        elapsed = t - self.t0
+        for motion in self.motions:
+            if elapsed <= motion.duration_s:
+                commands.arm = motion.arm_at(elapsed)
+                commands.gripper_m = motion.gripper_m
+                return False
+            elapsed -= motion.duration_s
+        last = self.motions[-1]
+        commands.arm = last.arm_at(last.duration_s)
+        commands.gripper_m = last.gripper_m
+        return elapsed > self.settle_s
+
+
+@dc.dataclass
+class Wait:
+    until: float
+
+    def step(self, t: float) -> bool:
+        return t >= self.until
+
+
+@dc.dataclass(frozen=True)
+class Drive:
+    """The base is on its way to the mission's pose goal `goal_id` (the planner drives it;
+    the mission reads the planner's status)."""
+
+    goal_id: int
