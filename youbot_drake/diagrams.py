@@ -4,7 +4,9 @@ Each drawing is Graphviz text from Drake's `GetGraphvizString`, with Drake's per
 system ids renumbered in order of appearance and the connections sorted, so that the same
 diagram gives the same text;
 a test compares the committed files with freshly built ones. Where Graphviz's `dot` is
-installed, an SVG is written beside each .dot file. Each scenario's house plan is drawn too.
+installed, an SVG is written beside each .dot file. The drawings: the station (the world), the
+autonomy (the robot's program for the whole mission: estimator, mapper, planner, mission) and
+the mission's transition table. Each scenario's house plan is drawn too.
 """
 
 import re
@@ -13,6 +15,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from youbot_drake.autonomy.diagram import make_autonomy
 from youbot_drake.autonomy.mission.transitions import graphviz as mission_graphviz
 from youbot_drake.pictures import save_house_plan
 from youbot_drake.station.scenario import available_scenarios, load_scenario
@@ -40,8 +43,13 @@ def stable_graphviz(diagram, max_depth: int = 1) -> str:
 
 def drawings() -> dict[str, str]:
     """File stem -> Graphviz text, for every drawing in diagrams/."""
+    scenario = load_scenario("house_2022")
+    camera = scenario.sensors.camera
+    autonomy = make_autonomy("gps", scenario.control_period_s, manipulation=True,
+                             num_camera_points=camera.depth_width_px * camera.depth_height_px)
     return {
-        "station": stable_graphviz(make_station(load_scenario("house_2022"))),
+        "station": stable_graphviz(make_station(scenario)),
+        "autonomy": stable_graphviz(autonomy),
         "mission": mission_graphviz(),
     }
 
