@@ -6,9 +6,9 @@ Everything here reads the robot's own sensors through `Readings` and its own bod
 depth camera's points. `Manipulation` is the phases' memory (it lives in the mission
 system's abstract state, which Drake copies every tick: plain data only); `Tools` holds what
 is not state (the robot's kinematic model, the settings). A handler returns its phase's event
-(or None); it moves the base by giving the planner a pose goal (`goals.go`, the mission's)
-and waits for the planner's "arrived" (`Readings.status`), the arm and the camera through
-`Commands` (mission/steps.py). Where the base stands is planned in mission/base_poses.py,
+(or None). It moves the base by giving the planner a pose goal (`goals.go`, the mission's)
+and waiting for the planner's "arrived" (`Readings.status`); it moves the arm and the camera
+through `Commands` (mission/steps.py). Where the base stands is planned in mission/base_poses.py,
 where the camera looks in mission/shots.py.
 
 The phases, in order (transitions.py has the table):
