@@ -10,44 +10,115 @@ Commands:
            easy table's objects onto it; writes the same files and tables.png.
   manipulate  the mission from a map saved by `explore` (--map DIR): tables and objects only.
 
-A user's mistake (bad scenario, unwritable output folder, missing map) prints one line and
-exits 2; a mission the robot gives up on (no three tables on its map, say) writes its outputs,
-says why on stderr and exits 1.
+Exit codes: 0 the run finished; 1 the mission failed (the robot gave up, or --max-sim-time
+came first): the outputs are written and one line on stderr says why; 2 a user's mistake (a
+bad scenario, flag or map, an output path that cannot be written): one line naming the file
+or flag, the key and what was expected, checked before anything is built, nothing written;
+130 Ctrl-C and 143 SIGTERM: one line, nothing half-written. docs/usage.md lists the checks.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import math
+import os
+import signal
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-from youbot_drake.station.scenario import ScenarioError, available_scenarios, load_scenario
+from youbot_drake.outputs import OutputError, move_file, staged_folder, write_file, write_metrics
+from youbot_drake.station.scenario import ScenarioError, available_scenarios, load_scenario, scenario_path
 
+EXIT_MISSION_FAILED = 1  # the robot gave up (no three tables on its map, say) or ran out of time
 EXIT_USAGE = 2
-EXIT_MISSION_FAILED = 1  # the robot gave up (no three tables on its map, say); metrics say why
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, the shells' convention
+EXIT_TERMINATED = 143  # 128 + SIGTERM
+# A saved map's cell size: explore writes 0.05 m; the planner's inflation and the table
+# finder need a few cells across the 0.8 m doorways and tables, and a finer map than 2 cm
+# costs memory for nothing.
+MAP_RESOLUTION_RANGE_M = (0.02, 0.1)
 
 
 class UsageError(Exception):
     """A mistake in what the user asked for; the message says what to do instead."""
 
 
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that `finally` blocks clean up."""
+
+
+def _writable_ancestor(path: Path) -> Path:
+    """The nearest existing ancestor of path (which need not exist)."""
+    for p in [path, *path.parents]:
+        if p.exists():
+            return p
+    return Path("/")
+
+
+def _probe(folder: Path) -> None:
+    """Raises OSError unless a file can be created in folder (and removes it again)."""
+    fd, name = tempfile.mkstemp(prefix=".write-test-", dir=folder)
+    os.close(fd)
+    os.unlink(name)
+
+
 def _output_dir(path: str) -> Path:
-    out = Path(path)
+    """Checks --out without creating anything: it is created when the outputs are written."""
+    if not path.strip():
+        raise UsageError(f"--out {path!r}: expected a folder name")
+    out = Path(os.path.abspath(path))
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {path}: expected a folder, and it is a file")
+    base = _writable_ancestor(out)
+    if not base.is_dir():
+        raise UsageError(f"--out {path}: cannot create a folder there ({base} is a file)")
     try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".write_test"
-        probe.write_text("")
-        probe.unlink()
+        _probe(base)
     except OSError as e:
         raise UsageError(f"--out {path}: cannot write there ({e.strerror})") from None
     return out
 
 
+def _record_path(path: str | None) -> Path | None:
+    """Checks --record before the run: a file path whose folder can be written."""
+    if path is None:
+        return None
+    if not path.strip():
+        raise UsageError(f"--record {path!r}: expected a file name (FILE.html)")
+    record = Path(os.path.abspath(path))
+    if record.is_dir():
+        raise UsageError(f"--record {path}: expected a file name (FILE.html), and it is a folder")
+    base = _writable_ancestor(record.parent)
+    if not base.is_dir():
+        raise UsageError(f"--record {path}: cannot create its folder ({base} is a file)")
+    try:
+        _probe(base)
+    except OSError as e:
+        raise UsageError(f"--record {path}: cannot write there ({e.strerror})") from None
+    return record
+
+
+def _seconds(flag: str, value: float) -> float:
+    if not (math.isfinite(value) and value > 0):
+        raise UsageError(f"{flag} {value}: expected a positive, finite number of seconds")
+    return value
+
+
+def _figure(value, digits: int = 3) -> str:
+    """A metric for the summary line: 'n/a' when it is not a number (nothing to measure)."""
+    return f"{value:.{digits}f}" if value is not None and math.isfinite(value) else "n/a"
+
+
 def run_sim(args) -> dict:
+    scenario = load_scenario(args.scenario)
+    duration = _seconds("--duration", args.duration)
+    out = _output_dir(args.out)
+    record = _record_path(args.record)
+
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import VectorLogSink
 
@@ -56,11 +127,7 @@ def run_sim(args) -> dict:
     from youbot_drake.station.station import make_station
     from youbot_drake.visualization import Replay, make_meshcat
 
-    scenario = load_scenario(args.scenario)
-    out = _output_dir(args.out)
-    if args.duration <= 0:
-        raise UsageError(f"--duration {args.duration}: expected a positive number of seconds")
-    meshcat = make_meshcat() if (args.meshcat or args.record) else None
+    meshcat = make_meshcat() if (args.meshcat or record) else None
     if args.meshcat:
         print(f"Meshcat: {meshcat.web_url()}", flush=True)
 
@@ -69,7 +136,7 @@ def run_sim(args) -> dict:
     pose_log = builder.AddSystem(VectorLogSink(3, publish_period=scenario.control_period_s))
     builder.Connect(station.GetOutputPort("ground_truth.youbot_pose"), pose_log.get_input_port())
     sim = StationSimulation(builder.Build(), station, scenario)
-    replay = Replay(station, meshcat) if args.record else None
+    replay = Replay(station, meshcat) if record else None
 
     def on_step(sim):
         drive, arm, gripper = scripted_motion(sim.time)
@@ -77,9 +144,9 @@ def run_sim(args) -> dict:
             station.GetInputPort(f"youbot.{port}").FixValue(sim.station_context, value)
 
     wall_start = time.perf_counter()
-    for second in range(1, int(np.ceil(args.duration)) + 1):
-        sim.advance_to(min(second, args.duration), on_step)
-        print(f"  sim {sim.time:6.1f} s / {args.duration:g} s", flush=True)
+    for second in range(1, int(np.ceil(duration)) + 1):
+        sim.advance_to(min(second, duration), on_step)
+        print(f"  sim {sim.time:6.1f} s / {duration:g} s", flush=True)
     wall = time.perf_counter() - wall_start
     sim_time = sim.time
     log = pose_log.FindLog(sim.context)
@@ -92,62 +159,108 @@ def run_sim(args) -> dict:
         "realtime_factor": sim_time / wall if wall > 0 else float("inf"),
         "final_pose": [float(v) for v in log.data()[:, -1]],
     }
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    with staged_folder(out) as scratch:
+        write_metrics(scratch / "metrics.json", metrics)
     print(f"wrote {out / 'metrics.json'}: {sim_time:.1f} s simulated in {wall:.1f} s "
-          f"({metrics['realtime_factor']:.1f}x real time)")
+          f"({_figure(metrics['realtime_factor'], 1)}x real time)")
     if replay is not None:
-        path = replay.write(args.record)
-        print(f"wrote {path} (open it in a browser)")
+        write_file(record, replay.write)
+        print(f"wrote {record} (open it in a browser)")
     return metrics
 
 
-def run_explore(args, manipulate: bool = False, initial_grid=None) -> dict:
+def _check_for_mission(args, scenario, localization: str) -> None:
+    """The mission's own needs (a closed house its map holds, beacons that localise)."""
+    from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings
+    from youbot_drake.station.validation import mission_problems
+
+    problems = mission_problems(scenario, GridSettings().size_m, beacons=localization != "gps")
+    for key, expected, got in problems:
+        why = f" (--localization {localization})" if key == "house.beacons" else ""
+        raise ScenarioError(f"{scenario_path(args.scenario)}: {key}: expected {expected}{why}, got {got!r}")
+
+
+def _check_map(args, scenario, grid) -> None:
+    """A saved map must hold the whole house at a cell size the robot's program can use."""
+    lo, hi = MAP_RESOLUTION_RANGE_M
+    if not lo <= grid.resolution_m <= hi:
+        raise UsageError(f"--map {args.map}: map.yaml resolution: expected a cell size in [{lo}, {hi}] m "
+                         f"(explore writes 0.05), got {grid.resolution_m!r}")
+    half = scenario.house.size_m / 2
+    (x0, y0), size = grid.lower_left_xy, grid.settings.size_m
+    if not (x0 <= -half and y0 <= -half and x0 + size >= half and y0 + size >= half):
+        raise UsageError(f"--map {args.map}: map.yaml origin and map.pgm size: expected a map covering the "
+                         f"house's floor (x and y in [{-half:g}, {half:g}] m), got x [{x0:g}, {x0 + size:g}], "
+                         f"y [{y0:g}, {y0 + size:g}] m")
+
+
+def run_explore(args, manipulate: bool = False) -> dict:
     from youbot_drake.autonomy.diagram import LOCALIZATION_MILESTONE
-    from youbot_drake.runs.explore import ExploreOptions, run_exploration
-    from youbot_drake.visualization import make_meshcat
 
     if args.localization not in LOCALIZATION_MILESTONE:
         raise UsageError(f"--localization {args.localization}: expected one of {', '.join(LOCALIZATION_MILESTONE)}")
-    if args.max_sim_time <= 0:
-        raise UsageError(f"--max-sim-time {args.max_sim_time}: expected a positive number of seconds")
+    max_sim_time = _seconds("--max-sim-time", args.max_sim_time)
+    if args.seed is not None and args.seed < 0:
+        raise UsageError(f"--seed {args.seed}: expected a whole number >= 0")
     scenario = load_scenario(args.scenario)
-    if args.localization != "gps" and len(scenario.house.beacons) < 3:
-        raise UsageError(f"--localization {args.localization}: scenario {scenario.name!r} has "
-                         f"{len(scenario.house.beacons)} beacons (house.beacons); beacon localization needs 3")
+    _check_for_mission(args, scenario, args.localization)
+    initial_grid = _saved_map(args, scenario) if getattr(args, "map", None) is not None else None
     out = _output_dir(args.out)
-    meshcat = make_meshcat() if (args.meshcat or args.record) else None
+    record = _record_path(args.record)
+    seed = scenario.seed if args.seed is None else args.seed
+
+    from youbot_drake.runs.explore import ExploreOptions, run_exploration
+    from youbot_drake.visualization import make_meshcat
+
+    meshcat = make_meshcat() if (args.meshcat or record) else None
     if args.meshcat:
         print(f"Meshcat: {meshcat.web_url()}", flush=True)
     what = "the mission in" if manipulate else "exploring"
     print(f"{what} {scenario.name} with {args.localization} (milestone {LOCALIZATION_MILESTONE[args.localization]}), "
-          f"seed {args.seed}", flush=True)
-    options = ExploreOptions(localization=args.localization, seed=args.seed, max_sim_time_s=args.max_sim_time,
-                             record=args.record, meshcat=meshcat, manipulate=manipulate, initial_grid=initial_grid)
+          f"seed {seed}", flush=True)
+    options = ExploreOptions(localization=args.localization, seed=seed, max_sim_time_s=max_sim_time,
+                             record=str(record) if record else None, meshcat=meshcat, manipulate=manipulate,
+                             initial_grid=initial_grid)
     metrics = run_exploration(scenario, out, options)
-    if args.record:
-        Path(args.record).parent.mkdir(parents=True, exist_ok=True)
-        (out / "replay.html").replace(args.record)
+    files = ["metrics.json", "map.png", *(["tables.png"] if manipulate else []), "map.pgm", "map.yaml"]
+    if record is not None:
+        if record != out / "replay.html":
+            move_file_or_fail(out / "replay.html", record)
+        if record.parent == out:
+            files.append(record.name)
     print(f"{'finished' if metrics['finished'] else 'stopped at the time limit'} after {metrics['sim_time_s']:.1f} s "
-          f"simulated ({metrics['realtime_factor']:.1f}x real time): coverage {metrics['coverage']:.3f}, "
-          f"occupied precision {metrics['occupied_precision']:.3f} recall {metrics['occupied_recall']:.3f}, "
+          f"simulated ({_figure(metrics['realtime_factor'], 1)}x real time): coverage {_figure(metrics['coverage'])}, "
+          f"occupied precision {_figure(metrics['occupied_precision'])} "
+          f"recall {_figure(metrics['occupied_recall'])}, "
           f"{metrics['path_length_m']:.1f} m driven, {metrics['collisions']} collisions")
     if manipulate:
         print(f"objects placed {metrics['objects_placed']} of {metrics['objects_total']}, dropped "
               f"{metrics['objects_dropped']}, {metrics['grasp_attempts']} grasp attempts; "
               f"phase {metrics['phases'][-1][1]}")
-        print(f"wrote {out}/metrics.json, map.png, tables.png, map.pgm, map.yaml")
-        if metrics["failure"]:
-            print(f"youbot-drake {args.command}: the mission failed: {metrics['failure']}", file=sys.stderr)
-    else:
-        print(f"wrote {out}/metrics.json, map.png, map.pgm, map.yaml")
+    print(f"wrote {out}/{', '.join(files)}"
+          + (f" and {record} (open it in a browser)" if record is not None and record.parent != out else ""))
+    if metrics.get("failure"):
+        print(f"youbot-drake {args.command}: the mission failed: {metrics['failure']}", file=sys.stderr)
+    elif not metrics["finished"]:
+        task = "the mission" if manipulate else "exploring"
+        print(f"youbot-drake {args.command}: {task} did not finish within --max-sim-time {max_sim_time:g} s",
+              file=sys.stderr)
     return metrics
+
+
+def move_file_or_fail(src: Path, dst: Path) -> None:
+    try:
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        move_file(src, dst)
+    except OSError as e:
+        raise OutputError(f"{dst}: cannot write the replay ({e.strerror or e}); it is in {src}") from None
 
 
 def run_mission(args) -> dict:
     return run_explore(args, manipulate=True)
 
 
-def run_manipulate(args) -> dict:
+def _saved_map(args, scenario):
     from youbot_drake.autonomy.mapping.occupancy_grid import OccupancyGrid
 
     stem = Path(args.map) / "map"
@@ -157,12 +270,24 @@ def run_manipulate(args) -> dict:
         grid = OccupancyGrid.from_ros_map(stem)
     except ValueError as e:
         raise UsageError(f"--map {args.map}: {e}") from None
-    return run_explore(args, manipulate=True, initial_grid=grid)
+    _check_map(args, scenario, grid)
+    return grid
+
+
+def run_manipulate(args) -> dict:
+    return run_explore(args, manipulate=True)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse's mistakes in one line, like the others (its default prints the usage too)."""
+
+    def error(self, message):
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def make_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="youbot-drake", description=__doc__.splitlines()[0])
-    commands = parser.add_subparsers(dest="command", required=True)
+    parser = _Parser(prog="youbot-drake", description=__doc__.splitlines()[0])
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     sim = commands.add_parser("sim", help="build the station, drive a short scripted motion, write metrics")
     sim.add_argument("--scenario", default="house_2022",
                      help=f"a scenario name ({', '.join(available_scenarios())}) or a YAML file")
@@ -178,7 +303,8 @@ def make_parser() -> argparse.ArgumentParser:
     explore.add_argument("--scenario", default="house_2022",
                          help=f"a scenario name ({', '.join(available_scenarios())}) or a YAML file")
     explore.add_argument("--out", default="out/explore", help="output folder (default out/explore)")
-    explore.add_argument("--seed", type=int, default=0, help="seeds the sensors' noise (default 0)")
+    explore.add_argument("--seed", type=int, default=None,
+                         help="seeds the sensors' noise (default: the scenario's seed, 0 if it has none)")
     explore.add_argument("--max-sim-time", type=float, default=600.0, help="simulated seconds at most (default 600)")
     explore.add_argument("--record", metavar="FILE.html", help="write a Meshcat replay that opens in a browser")
     explore.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
@@ -196,7 +322,8 @@ def make_parser() -> argparse.ArgumentParser:
         command.add_argument("--scenario", default="house_2022",
                              help=f"a scenario name ({', '.join(available_scenarios())}) or a YAML file")
         command.add_argument("--out", default=f"out/{name}", help=f"output folder (default out/{name})")
-        command.add_argument("--seed", type=int, default=0, help="seeds the sensors' noise (default 0)")
+        command.add_argument("--seed", type=int, default=None,
+                             help="seeds the sensors' noise (default: the scenario's seed, 0 if it has none)")
         command.add_argument("--max-sim-time", type=float, default=time_limit,
                              help=f"simulated seconds at most (default {time_limit:g})")
         command.add_argument("--record", metavar="FILE.html", help="write a Meshcat replay that opens in a browser")
@@ -205,11 +332,26 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminate(signum, frame):
+    raise Terminated()
+
+
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         metrics = args.run(args)
-    except (ScenarioError, UsageError) as e:
+    except (ScenarioError, UsageError, OutputError) as e:
         print(f"youbot-drake {args.command}: error: {e}", file=sys.stderr)
         return EXIT_USAGE
-    return EXIT_MISSION_FAILED if metrics.get("failure") else 0
+    except KeyboardInterrupt:
+        print(f"youbot-drake {args.command}: interrupted (Ctrl-C); nothing written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Terminated:
+        print(f"youbot-drake {args.command}: terminated (SIGTERM); nothing written", file=sys.stderr)
+        return EXIT_TERMINATED
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    if metrics.get("failure") or not metrics.get("finished", True):
+        return EXIT_MISSION_FAILED
+    return 0

@@ -5,7 +5,8 @@ mission says it is over (or the time limit), scores the map against the scenario
 and writes the run's outputs: metrics.json, map.png (the map with the driven path),
 map.pgm + map.yaml (ROS map_server format) and, if asked, a Meshcat replay. Files are
 written into a scratch folder first and moved into place at the end, so a failed run leaves
-nothing half-written.
+nothing half-written. metrics.json is strict JSON: a figure that is not a finite number (a
+pose error never measured, a realtime factor of a 0 s run) is written as null.
 
 With `manipulate` it is the whole mission (exploration, then the tables and the objects):
 the metrics then also score where the objects ended (evaluation/objects.py), and
@@ -15,10 +16,7 @@ left to explore, and the mission goes straight on to the tables.
 """
 
 import dataclasses as dc
-import json
 import math
-import shutil
-import tempfile
 import time
 from pathlib import Path
 
@@ -30,6 +28,7 @@ from youbot_drake import youbot_model as ym
 from youbot_drake.autonomy.diagram import BEACON_RANGE_M, LOCALIZATION_MILESTONE, connect_autonomy, make_autonomy
 from youbot_drake.evaluation.objects import manipulation_score, object_outcomes
 from youbot_drake.evaluation.true_map import map_quality, true_map
+from youbot_drake.outputs import staged_folder, write_metrics
 from youbot_drake.planar import wrap_angle
 from youbot_drake.station.scenario import Scenario
 from youbot_drake.station.simulation import StationSimulation
@@ -230,12 +229,12 @@ def _p95(values) -> float:
 
 
 def _write_outputs(out: Path, metrics, grid, truth, scenario, true_path, estimated, replay, manipulation=None) -> None:
+    """Writes the outputs into a scratch folder beside `out`, then moves them in (outputs.py):
+    a failure (OutputError for a full disk, say) or a signal leaves nothing half-written."""
     from youbot_drake.pictures import save_map_picture, save_tables_picture
 
-    out.mkdir(parents=True, exist_ok=True)
-    scratch = Path(tempfile.mkdtemp(prefix=".partial-", dir=out))
-    try:
-        (scratch / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    with staged_folder(out) as scratch:
+        write_metrics(scratch / "metrics.json", metrics)
         grid.to_ros_map(scratch / "map")
         save_map_picture(grid, scenario, true_path, estimated, scratch / "map.png",
                          title=f"{scenario.name}, {metrics['localization']}: coverage {metrics['coverage']:.3f}")
@@ -244,7 +243,3 @@ def _write_outputs(out: Path, metrics, grid, truth, scenario, true_path, estimat
                                 title=f"{scenario.name}: tables found and objects seen")
         if replay is not None:
             replay.write(scratch / "replay.html")
-        for item in scratch.iterdir():
-            item.replace(out / item.name)
-    finally:
-        shutil.rmtree(scratch, ignore_errors=True)

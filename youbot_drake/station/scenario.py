@@ -20,6 +20,7 @@ from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.parsing import ModelDirective, PackageMap
 from pydrake.multibody.plant import MultibodyPlantConfig
 
+from youbot_drake.station import validation
 from youbot_drake.station.sensors.beacons import BeaconSettings
 from youbot_drake.station.sensors.camera import CameraSettings
 from youbot_drake.station.sensors.lidar import LidarSettings
@@ -171,7 +172,13 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     if not path.is_file():
         known = ", ".join(available_scenarios())
         raise ScenarioError(f"{path}: no such scenario file (known scenarios: {known})")
-    text = path.read_text()
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as e:
+        raise ScenarioError(f"{path}: expected UTF-8 text, got a byte {e.object[e.start]:#04x} "
+                            f"at offset {e.start} that is not") from None
+    except OSError as e:
+        raise ScenarioError(f"{path}: cannot read the scenario file ({e.strerror})") from None
     return parse_scenario(text, source=str(path))
 
 
@@ -185,19 +192,27 @@ def parse_scenario(text: str, source: str = "<scenario>") -> Scenario:
         raise ScenarioError(f"{source}: not valid YAML{where}: {problem}") from None
     if not isinstance(raw, dict):
         raise ScenarioError(f"{source}: expected a mapping of scenario keys at the top level")
-    _check_keys(raw, Scenario, "", source)
+    missing: list[str] = []
+    _check_keys(raw, Scenario, "", source, missing)
     try:
         scenario = yaml_load_typed(schema=Scenario, data=text)
     except Exception as e:  # Drake's loader: the key checks above catch most first
         raise ScenarioError(f"{source}: {e}") from None
     if not scenario.name:
         scenario.name = Path(source).stem
-    _check_values(scenario, source)
+    _check_values(scenario, source, missing)
     return scenario
 
 
-def _check_keys(data, schema, where: str, source: str) -> None:
-    """Unknown keys and wrong kinds of values, with the dotted key path of each."""
+def _required_keys() -> dict:
+    """Keys a house's parts must give: a default would put them at the origin, unnamed."""
+    return {Wall: ("name", "center_xy", "length_m"), Table: ("name", "center_xy"),
+            GraspObject: ("name", "xyz_m"), Beacon: ("name", "xyz_m")}
+
+
+def _check_keys(data, schema, where: str, source: str, missing: list[str]) -> None:
+    """Unknown keys and wrong kinds of values, with the dotted key path of each; the paths of
+    required keys left out are added to `missing` (reported after the values' own checks)."""
     if dc.is_dataclass(schema):
         if not isinstance(data, dict):
             raise ScenarioError(f"{source}: {where or 'top level'}: expected a mapping, got {data!r}")
@@ -208,7 +223,8 @@ def _check_keys(data, schema, where: str, source: str) -> None:
                 raise ScenarioError(
                     f"{source}: {_join(where, key)}: unknown key (expected one of: {known})"
                 )
-            _check_keys(value, hints[key], _join(where, key), source)
+            _check_keys(value, hints[key], _join(where, key), source, missing)
+        missing += [_join(where, key) for key in _required_keys().get(schema, ()) if key not in data]
         return
     origin = typing.get_origin(schema)
     if origin is list:
@@ -216,7 +232,7 @@ def _check_keys(data, schema, where: str, source: str) -> None:
             raise ScenarioError(f"{source}: {where}: expected a list, got {data!r}")
         (item,) = typing.get_args(schema)
         for i, value in enumerate(data):
-            _check_keys(value, item, f"{where}[{i}]", source)
+            _check_keys(value, item, f"{where}[{i}]", source, missing)
         return
     if schema is float:
         if isinstance(data, bool) or not isinstance(data, (int, float)):
@@ -253,9 +269,12 @@ def _join(where: str, key: str) -> str:
     return f"{where}.{key}" if where else key
 
 
-def _check_values(s: Scenario, source: str) -> None:
+def _check_values(s: Scenario, source: str, missing: list[str]) -> None:
     def fail(key: str, expected: str, got) -> typing.NoReturn:
         raise ScenarioError(f"{source}: {key}: expected {expected}, got {got!r}")
+
+    for key, expected, got in validation.finite_problems(s):
+        fail(key, expected, got)
 
     def check_len(key, values, n):
         if len(values) != n:
@@ -314,6 +333,10 @@ def _check_values(s: Scenario, source: str) -> None:
     r = s.robot_start
     check_len("robot_start.xy_m", r.xy_m, 2)
     check_len("robot_start.arm_deg", r.arm_deg, 5)
+    for key in missing:
+        raise ScenarioError(f"{source}: {key}: missing (expected a value: its default would mean nothing here)")
+    for key, expected, got in validation.world_problems(s):
+        fail(key, expected, got)
     half = h.size_m / 2
     if not all(abs(c) < half for c in r.xy_m):
         fail("robot_start.xy_m", f"a point inside the {h.size_m} m house", r.xy_m)
