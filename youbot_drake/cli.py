@@ -161,11 +161,11 @@ def run_sim(args) -> dict:
     }
     with staged_folder(out) as scratch:
         write_metrics(scratch / "metrics.json", metrics)
-    print(f"wrote {out / 'metrics.json'}: {sim_time:.1f} s simulated in {wall:.1f} s "
+    print(f"wrote {Path(args.out) / 'metrics.json'}: {sim_time:.1f} s simulated in {wall:.1f} s "
           f"({_figure(metrics['realtime_factor'], 1)}x real time)")
     if replay is not None:
         write_file(record, replay.write)
-        print(f"wrote {record} (open it in a browser)")
+        print(f"wrote {args.record} (open it in a browser)")
     return metrics
 
 
@@ -237,8 +237,8 @@ def run_explore(args, manipulate: bool = False) -> dict:
         print(f"objects placed {metrics['objects_placed']} of {metrics['objects_total']}, dropped "
               f"{metrics['objects_dropped']}, {metrics['grasp_attempts']} grasp attempts; "
               f"phase {metrics['phases'][-1][1]}")
-    print(f"wrote {out}/{', '.join(files)}"
-          + (f" and {record} (open it in a browser)" if record is not None and record.parent != out else ""))
+    print(f"wrote {Path(args.out)}/{', '.join(files)}"
+          + (f" and {args.record} (open it in a browser)" if record is not None and record.parent != out else ""))
     if metrics.get("failure"):
         print(f"youbot-drake {args.command}: the mission failed: {metrics['failure']}", file=sys.stderr)
     elif not metrics["finished"]:

@@ -53,9 +53,13 @@ def true_map(scenario: Scenario, center_xy=(0.0, 0.0), size_m: float = 16.0, res
     inside = (np.abs(x) < half) & (np.abs(y) < half)
     floor = ~occupied & inside
     start = scenario.robot_start.xy_m
-    r = int((start[1] - lower_left[1]) / resolution_m)
-    c = int((start[0] - lower_left[0]) / resolution_m)
-    if not (0 <= r < x.shape[0] and 0 <= c < x.shape[1]) or not floor[r, c]:
+    r = int(np.floor((start[1] - lower_left[1]) / resolution_m))
+    c = int(np.floor((start[0] - lower_left[0]) / resolution_m))
+    if not (0 <= r < x.shape[0] and 0 <= c < x.shape[1]):
+        raise ValueError(f"scenario {scenario.name!r}: the robot's start {start} is not on free floor of the map: "
+                         f"the map covers x [{lower_left[0]:g}, {lower_left[0] + size_m:g}], "
+                         f"y [{lower_left[1]:g}, {lower_left[1] + size_m:g}] m")
+    if not floor[r, c]:
         raise ValueError(f"scenario {scenario.name!r}: the robot's start {start} is not on free floor of the map")
     # Where the robot's centre can be (clear of obstacles by its radius), connected to the start
     # (which is clear: the scenario loader checks the chassis), then the floor its disc sweeps.

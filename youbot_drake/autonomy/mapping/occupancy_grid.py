@@ -395,8 +395,10 @@ def _read_map_yaml(path: Path) -> dict:
         raise ValueError(f"{path}: cannot read the map file ({e})") from None
     try:
         meta = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        raise ValueError(f"{path}: not valid YAML ({e})") from None
+    except yaml.YAMLError as e:  # its text spans lines: the place and the problem in one
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise ValueError(f"{path}: not valid YAML{where}: {getattr(e, 'problem', None) or 'cannot be parsed'}") from None
     if not isinstance(meta, dict):
         raise ValueError(f"{path}: expected a mapping with keys image, resolution and origin, got {meta!r}")
     missing = [k for k in ("image", "resolution", "origin") if k not in meta]
