@@ -161,7 +161,7 @@ def wall_problems(house: "House") -> list[Problem]:
     out = []
     if len(house.walls) > MAX_WALLS:
         out.append(("house.walls", f"at most {MAX_WALLS} walls (each is a contact and lidar shape)",
-                    f"{len(house.walls)} walls"))
+                    len(house.walls)))
     half = house.size_m / 2
     for i, w in enumerate(house.walls):
         if not all(inside_house(corner, half) for corner in wall_corners(w)):
@@ -237,7 +237,7 @@ def beacon_geometry_problems(beacons_xy) -> list[Problem]:
     """Beacons from which ranges give one position: spread out and not on one line."""
     xy = np.asarray(beacons_xy, dtype=float).reshape(-1, 2)
     if len(xy) < 3:
-        return [("house.beacons", "at least 3 beacons for beacon localization", f"{len(xy)} beacons")]
+        return [("house.beacons", "at least 3 beacons for beacon localization", len(xy))]
     centred = xy - xy.mean(axis=0)
     _, _, axes = np.linalg.svd(centred)
     along, across = (np.ptp(centred @ axis) for axis in axes)
