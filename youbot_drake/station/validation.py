@@ -198,7 +198,7 @@ def object_problems(house: "House") -> list[Problem]:
         key = f"house.objects[{i}].xyz_m"
         xy, bottom = o.xyz_m[:2], o.xyz_m[2] - object_half_height(o)
         inner_r = min(o.size_m) / 2  # a clear overlap, not a graze, is refused
-        under = [t for t in house.tables if math.dist(xy, t.center_xy) <= t.diameter_m / 2]
+        under = [t for t in house.tables if math.dist(xy, t.center_xy) <= t.diameter_m / 2 + TOLERANCE_M]
         if o.table and tables[o.table] not in under:
             out.append((key, f"a point over its table {o.table} (centre {tables[o.table].center_xy}, "
                              f"diameter {tables[o.table].diameter_m:g} m)", o.xyz_m))
