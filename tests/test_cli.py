@@ -84,3 +84,17 @@ def test_manipulate_with_a_missing_or_corrupt_map_exits_2_with_one_clear_line(tm
     assert result.returncode == 2
     assert re.search(expected, result.stderr), result.stderr
     assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("record", ["out/replay.html", "elsewhere/replay.html"])
+def test_explore_names_the_replay_in_its_wrote_line_and_moves_it_into_place(tmp_path, record):
+    result = youbot_drake("explore", "--scenario", "small_house", "--max-sim-time", "0.2", "--out", "out",
+                          "--record", record, cwd=tmp_path)
+    assert result.returncode == 1  # the time limit came first: a failed mission, and it says so
+    assert "did not finish within --max-sim-time 0.2 s" in result.stderr
+    (wrote,) = [line for line in result.stdout.splitlines() if line.startswith("wrote ")]
+    assert "out/metrics.json" in wrote and "replay.html" in wrote, wrote
+    assert (tmp_path / record).read_text().startswith("<!DOCTYPE html>")
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == sorted(
+        ["metrics.json", "map.png", "map.pgm", "map.yaml", *(["replay.html"] if record.startswith("out/") else [])])
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
