@@ -101,6 +101,10 @@ SCENARIO_ROWS = [
     ("no walls", "explore", _set("house.walls", []), r"house\.walls: expected walls around the house"),
     ("wall without center_xy", "sim", _delete("house.walls[4].center_xy"), r"house\.walls\[4\]\.center_xy: missing"),
     ("mass inf", "sim", _set("house.objects[0].mass_kg", INF), r"house\.objects\[0\]\.mass_kg: expected a finite number"),
+    ("chassis off the floor", "sim", _all(_set("house.size_m", 0.5), _set("house.walls", []), _set("house.tables", []),
+                                          _set("house.objects", []), _set("house.beacons", []),
+                                          _set("robot_start.xy_m", [0.0, 0.0])),
+     r"robot_start: expected a pose where the robot's chassis is on the 0.5 m floor"),
     ("seed below 0", "sim", _set("seed", -1), r"seed: expected a whole number >= 0"),
     # Tracebacks.
     ("two walls one name", "sim", _set("house.walls[1].name", "Wall1"), r"house\.walls\[1\]\.name: .*taken by house\.walls\[0\]"),

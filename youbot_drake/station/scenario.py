@@ -341,6 +341,9 @@ def _check_values(s: Scenario, source: str, missing: list[str]) -> None:
     if not all(abs(c) < half for c in r.xy_m):
         fail("robot_start.xy_m", f"a point inside the {h.size_m} m house", r.xy_m)
     x, y = footprint_points(r.xy_m, math.radians(r.yaw_deg))
+    if not (np.all(np.abs(x) <= half) and np.all(np.abs(y) <= half)):
+        fail("robot_start", f"a pose where the robot's chassis is on the {h.size_m:g} m floor",
+             {"xy_m": r.xy_m, "yaw_deg": r.yaw_deg})
     for thing in [*h.walls, *h.tables]:
         if np.any(thing.contains(x, y)):
             fail("robot_start", f"a pose where the robot's chassis is clear of walls and tables, not on {thing.name}",
