@@ -225,7 +225,7 @@ def run_explore(args, manipulate: bool = False) -> dict:
     files = ["metrics.json", "map.png", *(["tables.png"] if manipulate else []), "map.pgm", "map.yaml"]
     if record is not None:
         if record != out / "replay.html":
-            move_file_or_fail(out / "replay.html", record)
+            _move_replay(out / "replay.html", record)
         if record.parent == out:
             files.append(record.name)
     print(f"{'finished' if metrics['finished'] else 'stopped at the time limit'} after {metrics['sim_time_s']:.1f} s "
@@ -248,7 +248,7 @@ def run_explore(args, manipulate: bool = False) -> dict:
     return metrics
 
 
-def move_file_or_fail(src: Path, dst: Path) -> None:
+def _move_replay(src: Path, dst: Path) -> None:
     try:
         dst.parent.mkdir(parents=True, exist_ok=True)
         move_file(src, dst)
@@ -275,6 +275,7 @@ def _saved_map(args, scenario):
 
 
 def run_manipulate(args) -> dict:
+    """The mission from the map in --map (run_explore reads and checks it)."""
     return run_explore(args, manipulate=True)
 
 

@@ -204,10 +204,9 @@ def parse_scenario(text: str, source: str = "<scenario>") -> Scenario:
     return scenario
 
 
-def _required_keys() -> dict:
-    """Keys a house's parts must give: a default would put them at the origin, unnamed."""
-    return {Wall: ("name", "center_xy", "length_m"), Table: ("name", "center_xy"),
-            GraspObject: ("name", "xyz_m"), Beacon: ("name", "xyz_m")}
+# Keys a house's parts must give: a default would put them at the origin, unnamed.
+_REQUIRED_KEYS = {Wall: ("name", "center_xy", "length_m"), Table: ("name", "center_xy"),
+                  GraspObject: ("name", "xyz_m"), Beacon: ("name", "xyz_m")}
 
 
 def _check_keys(data, schema, where: str, source: str, missing: list[str]) -> None:
@@ -224,7 +223,7 @@ def _check_keys(data, schema, where: str, source: str, missing: list[str]) -> No
                     f"{source}: {_join(where, key)}: unknown key (expected one of: {known})"
                 )
             _check_keys(value, hints[key], _join(where, key), source, missing)
-        missing += [_join(where, key) for key in _required_keys().get(schema, ()) if key not in data]
+        missing += [_join(where, key) for key in _REQUIRED_KEYS.get(schema, ()) if key not in data]
         return
     origin = typing.get_origin(schema)
     if origin is list:
