@@ -2,7 +2,9 @@
 
 `make_autonomy(localization, ...)` builds estimator -> mapper -> mission state machine ->
 planner (the mission's goal in, the drive command out; the planner's status back to the
-mission) and, for the whole mission, the mission's arm and camera commands. Its input ports are named exactly like the station's sensor outputs they read (`hokuyo.ranges`,
+mission) and, for the whole mission, the grasp controller (the mission's grasp requests in,
+the arm and gripper commands out; its status back to the mission) and the mission's camera
+commands. Its input ports are named exactly like the station's sensor outputs they read (`hokuyo.ranges`,
 `gps.position`, ...) and its outputs like the station's command inputs
 (`youbot.drive_command`), so `connect_autonomy` wires the two by name, and
 `check_wiring` refuses any input the milestone does not allow (ground truth never is).
@@ -14,7 +16,10 @@ from pydrake.systems.framework import DiagramBuilder
 
 from youbot_drake.autonomy.estimation.beacons import BeaconPoseEstimator, ScanMatchingSettings
 from youbot_drake.autonomy.estimation.gps import GpsPoseEstimator
+from youbot_drake.autonomy.manipulation.grasp_controller import GraspController, GraspSettings
+from youbot_drake.autonomy.manipulation.kinematics import YoubotKinematics
 from youbot_drake.autonomy.mapping.mapper import Mapper, MapperSettings
+from youbot_drake.autonomy.mission.manipulate import ManipulationSettings, Tools
 from youbot_drake.autonomy.mission.state_machine import MissionStateMachine
 from youbot_drake.autonomy.planning.planner import Planner, PlannerSettings
 
@@ -59,10 +64,11 @@ def make_estimator(localization: str, period_s: float, seed: int = 0, num_beacon
 def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = MapperSettings(),
                   planner: PlannerSettings = PlannerSettings(), center_xy=(0.0, 0.0), seed: int = 0,
                   num_beacons: int = 3, scan_matching: bool | None = None, manipulation=None,
-                  num_camera_points: int = 32 * 32, initial_grid=None):
+                  num_camera_points: int = 32 * 32, initial_grid=None, grasp: GraspSettings = GraspSettings()):
     """The robot's program for a localization mode; see LOCALIZATION_MILESTONE for the modes.
     With `manipulation` (True, or mission.manipulate.ManipulationSettings) it is the whole
-    mission: after exploring, it finds the tables and moves the objects with the arm.
+    mission: after exploring, it finds the tables and moves the objects with the arm (the
+    grasp controller, with `grasp`).
     `initial_grid`: a map to start from (the mapper goes on updating it)."""
     if localization not in LOCALIZATION_MILESTONE:
         raise ValueError(f"unknown localization {localization!r} (expected one of: {', '.join(LOCALIZATION_MILESTONE)})")
@@ -72,14 +78,17 @@ def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = M
     mapping = builder.AddNamedSystem("mapper", Mapper(period_s, center_xy, mapper, initial_grid=initial_grid))
     tools = None
     if manipulation:
-        from youbot_drake.autonomy.manipulation.kinematics import YoubotKinematics
-        from youbot_drake.autonomy.mission.manipulate import ManipulationSettings, Tools
-
         settings = manipulation if isinstance(manipulation, ManipulationSettings) else ManipulationSettings()
         tools = Tools(YoubotKinematics(), settings)
     mission = builder.AddNamedSystem("mission", MissionStateMachine(period_s, manipulation=tools,
                                                                     num_camera_points=num_camera_points))
     planning = builder.AddNamedSystem("planner", Planner(period_s, planner))
+    stages = [estimator, mapping, mission, planning]
+    if tools is not None:
+        arm = builder.AddNamedSystem("grasp_controller", GraspController(period_s, tools.kinematics, grasp))
+        builder.Connect(mission.GetOutputPort("grasp_request"), arm.GetInputPort("request"))
+        builder.Connect(arm.GetOutputPort("status"), mission.GetInputPort("grasp_status"))
+        stages.append(arm)
     for port in ("pose", "covariance"):
         builder.Connect(estimator.GetOutputPort(port), mapping.GetInputPort(port))
         builder.Connect(estimator.GetOutputPort(port), mission.GetInputPort(port))
@@ -91,7 +100,6 @@ def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = M
     if estimator.HasInputPort("grid"):  # scan matching: the mapper's grid gives the estimator's map its frame
         builder.Connect(mapping.GetOutputPort("grid"), estimator.GetInputPort("grid"))
     exported = set()
-    stages = (estimator, mapping, mission, planning)
     for system in stages:
         for i in range(system.num_input_ports()):
             port = system.get_input_port(i)
@@ -108,7 +116,7 @@ def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = M
     if estimator.HasOutputPort("trilateration"):
         builder.ExportOutput(estimator.GetOutputPort("trilateration"), "estimate.trilateration")
     builder.ExportOutput(mapping.GetOutputPort("grid"), "map.grid")
-    for system in (planning, mission):  # the commands, named like the station's inputs
+    for system in stages[2:]:  # the commands, named like the station's inputs
         for i in range(system.num_output_ports()):
             port = system.get_output_port(i)
             if "." in port.get_name():

@@ -6,9 +6,10 @@ Everything here reads the robot's own sensors through `Readings` and its own bod
 depth camera's points. `Manipulation` is the phases' memory (it lives in the mission
 system's abstract state, which Drake copies every tick: plain data only); `Tools` holds what
 is not state (the robot's kinematic model, the settings). A handler returns its phase's event
-(or None). It moves the base by giving the planner a pose goal (`goals.go`, the mission's)
-and waiting for the planner's "arrived" (`Readings.status`); it moves the arm and the camera
-through `Commands` (mission/steps.py). Where the base stands is planned in mission/base_poses.py,
+(or None). It moves the base by giving the planner a pose goal (`mission.go`) and waiting for
+the planner's "arrived" (`Readings.status`), the arm by giving the grasp controller a request
+(`mission.grasp`) and waiting for its outcome (`Readings.grasp`), and it steers the camera
+itself (`mission.camera`; mission/steps.py has the steps). Where the base stands is planned in mission/base_poses.py,
 where the camera looks in mission/shots.py.
 
 The phases, in order (transitions.py has the table):
@@ -21,10 +22,11 @@ The phases, in order (transitions.py has the table):
   target is still unknown;
 - fetch: the next object (nearest first): a base pose beside the table from which the arm
   reaches it sideways, a route there, then a close narrow look that refines its estimate;
-- pick: to pre-grasp, approach, close, check the fingers' opening (a miss goes back to fetch
-  and tries again), lift, to the carry pose;
+- pick: the grasp controller's pick (pre-grasp, approach, close, the check of the fingers'
+  opening, lift, carry pose); a miss goes back to fetch and tries again;
 - carry: to a base pose beside the target table for the next free place spot;
-- place: above the spot, lower, open, back out, arm to rest; then fetch the next object.
+- place: the grasp controller's place (above the spot, lower, open, back out); the arm goes
+  to rest while the base drives on to fetch the next object.
 """
 
 import dataclasses as dc
@@ -33,8 +35,7 @@ import math
 import numpy as np
 
 from youbot_drake import youbot_model as ym
-from youbot_drake.autonomy.manipulation import base_placement, pick_and_place
-from youbot_drake.autonomy.manipulation.kinematics import IkFailure
+from youbot_drake.autonomy.manipulation import base_placement
 from youbot_drake.autonomy.mission.base_poses import (
     around,
     cheapest,
@@ -47,7 +48,7 @@ from youbot_drake.autonomy.mission.base_poses import (
     place_plan,
 )
 from youbot_drake.autonomy.mission.shots import close_shots, table_shots
-from youbot_drake.autonomy.mission.steps import ArmPlay, Drive, Look, LookSettings, Wait
+from youbot_drake.autonomy.mission.steps import Drive, Grasp, Look, LookSettings
 from youbot_drake.autonomy.perception.objects import classify_table, cluster_objects, points_on_table
 from youbot_drake.autonomy.perception.tables import TABLE_HEIGHT_M, TableDetectionError, find_tables
 
@@ -69,9 +70,6 @@ class ManipulationSettings:
     min_clearance_m: float = 0.05
     # Tries at each object before it is given up.
     max_attempts: int = 3
-    # The gripper closes (opens) for this long before the check (the retreat) (s).
-    close_s: float = 1.2
-    open_s: float = 0.8
     # Place spots on the target table: this far from its centre (m).
     place_radius_m: float = 0.28
     # Stop after placing this many objects (None: all); tests move one.
@@ -103,62 +101,76 @@ class Manipulation:
         self.knocked_over = []    # objects the robot saw lying where they had stood
         self.failure = None       # why the mission failed, if it did
         self.log = []             # (t, message): what happened, for the run's report
-        self._step = None         # the current step: Drive | Look | ArmPlay | Wait
+        self._step = None         # the current step: Drive | Look | Grasp
         self._todo = []           # what is left of the current phase, in order
         self._object = None       # the object being fetched / carried (index into objects)
         self._views = []          # view poses still to visit in model_table
         self._place = None        # (spot xy, approach yaw) of the object in hand
         self._spots = None        # the target table's place plan (place_plan), made at the first carry
-        self._plan = None         # the pick or place plan being played
         self._undock_xy = None    # where to back out to from the pose the base is docked at
-        self._arm_background = None  # an arm motion played while the base drives (ArmPlay)
+        self._resting = None      # the arm's rest request while the base drives on (Grasp)
 
     # -- helpers --------------------------------------------------------------------------
 
     def _note(self, t, message):
         self.log.append((float(t), message))
 
-    def _look_step(self, t, r, commands, tools) -> bool:
-        return self._step.step(t, commands.camera, r.camera_yaw, r.capture_count, r.camera_points,
+    def _look_step(self, t, r, mission, tools) -> bool:
+        return self._step.step(t, mission.camera, r.camera_yaw, r.capture_count, r.camera_points,
                                r.pose, tools.kinematics, tools.settings.look)
 
-    def _drive(self, t, r, commands):
-        """How the current Drive stands: None while under way, "arrived" or "unreachable";
-        and steps the background arm motion, if any (the drive has not arrived before that
-        motion is over)."""
+    def _drive(self, r):
+        """How the current Drive stands: None while under way, "arrived" or "unreachable".
+        The drive has not arrived before the arm is at rest, if it was sent there."""
         mine = r.status.goal_id == self._step.goal_id  # not a status of the goal before
         status = r.status.state if mine and r.status.state in ("arrived", "unreachable") else None
-        if self._arm_background is not None:
-            if self._arm_background.step(t, commands):
-                self._arm_background = None
-            elif status == "arrived":
-                return None
+        if status == "arrived" and not self._arm_rested(r):
+            return None
         return status
 
-    def _go(self, goals, goal, staging_xy=None) -> Drive:
+    def _grasped(self, r):
+        """The grasp controller's outcome of the current Grasp step (a GraspStatus), or None
+        while it is not over."""
+        g = r.grasp
+        return g if g.request_id == self._step.request_id and g.state not in ("idle", "busy") else None
+
+    def _arm_rested(self, r) -> bool:
+        """Whether the arm has come to rest from where the last pick or place left it."""
+        if self._resting is not None:
+            if r.grasp.request_id != self._resting.request_id or r.grasp.state in ("idle", "busy"):
+                return False
+            self._resting = None
+        return True
+
+    def _to_rest(self, mission) -> None:
+        """The arm to rest, while the base drives on (the base moves away from the table, so
+        the arm's clearance only grows)."""
+        self._resting = Grasp(mission.grasp("rest"))
+
+    def _go(self, mission, goal, staging_xy=None) -> Drive:
         """A pose goal for the planner that first backs out of where the base is docked, if it
         is; a goal with a staging point is a docked pose, left the same way."""
-        goal_id = goals.go(goal, staging_xy, undock_xy=self._undock_xy)
+        goal_id = mission.go(goal, staging_xy, undock_xy=self._undock_xy)
         self._undock_xy = None if staging_xy is None else np.asarray(staging_xy, dtype=float)
         return Drive(goal_id)
 
-    def _visit(self, t, r, commands, tools, shots) -> str:
+    def _visit(self, t, r, mission, tools, shots) -> str:
         """Steps a visit: the Drive to a view point, then a Look with the shots `shots(pose)`
         plans from where the base stands. "driving", "unreachable", "looking" or "seen"
         (the Look's points_W then hold what it saw)."""
         if isinstance(self._step, Drive):
-            status = self._drive(t, r, commands)
+            status = self._drive(r)
             if status is None:
                 return "driving"
             if status == "unreachable":
                 self._step = None
                 return "unreachable"
             self._step = Look(shots(r.pose), t)
-        return "seen" if self._look_step(t, r, commands, tools) else "looking"
+        return "seen" if self._look_step(t, r, mission, tools) else "looking"
 
     # -- find_tables ----------------------------------------------------------------------
 
-    def find_tables(self, t, r, commands, tools, goals):
+    def find_tables(self, t, r, tools, mission):
         try:
             self.tables = find_tables(r.grid)
         except TableDetectionError as e:
@@ -172,7 +184,7 @@ class Manipulation:
 
     # -- inspect_tables -------------------------------------------------------------------
 
-    def inspect_tables(self, t, r, commands, tools, goals):
+    def inspect_tables(self, t, r, tools, mission):
         s = tools.settings
         if self._step is None:
             if self.target is not None and self.source is not None:
@@ -195,9 +207,9 @@ class Manipulation:
                 self._note(t, f"table {index}: no view point reachable")
                 self._todo.pop(0)
                 return None
-            self._step = self._go(goals, facing(views[index][0], self.tables[index].center_xy))
+            self._step = self._go(mission, facing(views[index][0], self.tables[index].center_xy))
         table_xy = self.tables[self._todo[0]].center_xy
-        visit = self._visit(t, r, commands, tools, lambda pose: table_shots(pose, table_xy, s.table_view_angle_rad))
+        visit = self._visit(t, r, mission, tools, lambda pose: table_shots(pose, table_xy, s.table_view_angle_rad))
         if visit == "unreachable":
             self._note(t, f"table {self._todo[0]}: view point unreachable")
             self._todo.pop(0)
@@ -224,7 +236,7 @@ class Manipulation:
 
     # -- model_table ----------------------------------------------------------------------
 
-    def model_table(self, t, r, commands, tools, goals):
+    def model_table(self, t, r, tools, mission):
         s = tools.settings
         table = self.tables[self.source]
         if self._step is None:
@@ -238,8 +250,8 @@ class Manipulation:
                 if not self.objects:
                     return "no_objects"
                 return "objects_found" if self.target is not None else "modelled"
-            self._step = self._go(goals, self._views.pop(0))
-        visit = self._visit(t, r, commands, tools,
+            self._step = self._go(mission, self._views.pop(0))
+        visit = self._visit(t, r, mission, tools,
                             lambda pose: table_shots(pose, table.center_xy, s.table_view_angle_rad))
         if visit == "seen":
             seen = points_on_table(self._step.points_W, table.center_xy, top_z_m=TABLE_HEIGHT_M)
@@ -249,20 +261,16 @@ class Manipulation:
 
     # -- fetch ----------------------------------------------------------------------------
 
-    def fetch(self, t, r, commands, tools, goals):
+    def fetch(self, t, r, tools, mission):
         s = tools.settings
         if self._step is None:
-            if self._arm_background is None:
-                commands.arm, commands.gripper_m = np.array(ym.REST_POSE_RAD), ym.GRIPPER_OPEN_M
             choice = self._choose_object(t, r, tools)
             if choice is None:
-                if self._arm_background is not None and not self._arm_background.step(t, commands):
-                    return None  # the arm's last motion first
-                return "nothing_left"
+                return "nothing_left" if self._arm_rested(r) else None  # the arm's last motion first
             self._object, (base, staging) = choice
-            self._step = self._go(goals, base, staging)
+            self._step = self._go(mission, base, staging)
         obj = self.objects[self._object]
-        visit = self._visit(t, r, commands, tools,
+        visit = self._visit(t, r, mission, tools,
                             lambda pose: close_shots(pose, obj, tools.kinematics, s.close_view_angle_rad))
         if visit == "unreachable":
             self._note(t, f"object {self._object}: grasp pose unreachable")
@@ -329,64 +337,33 @@ class Manipulation:
 
     # -- pick -----------------------------------------------------------------------------
 
-    def pick(self, t, r, commands, tools, goals):
-        s = tools.settings
+    def pick(self, t, r, tools, mission):
         obj = self.objects[self._object]
-        table = self.tables[self.source]
         if self._step is None:
             self.grasp_attempts += 1
             self.attempts[self._object] = self.attempts.get(self._object, 0) + 1
-            yaw = base_placement.approach_yaw(obj.center_xyz[:2], obj.shape, obj.yaw_rad, table.center_xy)
-            try:
-                self._plan = pick_and_place.plan_pick(tools.kinematics, r.pose, obj.center_xyz, yaw, TABLE_HEIGHT_M,
-                                                r.arm_q)
-            except IkFailure as e:
-                self._note(t, f"object {self._object}: no arm motion reaches it ({e})")
-                self._step = None
+            width = min(obj.footprint_m)
+            if not 0.0 < width < ym.GRIPPER_OPEN_M:
+                self._note(t, f"object {self._object}: {width * 1e3:.0f} mm across, wider than the gripper opens")
+                self._give_up(self._object)
                 return "missed"
-            self._todo = ["reach", "close"]
-            self._step = ArmPlay([self._plan.to_pre_grasp, self._plan.approach], t)
-        stage = self._todo[0]
-        if stage == "reach":
-            if self._step.step(t, commands):
-                self._todo.pop(0)
-                commands.gripper_m = ym.GRIPPER_CLOSED_M
-                self._step = Wait(t + s.close_s)
+            table_xy = self.tables[self.source].center_xy
+            yaw = base_placement.approach_yaw(obj.center_xyz[:2], obj.shape, obj.yaw_rad, table_xy)
+            self._step = Grasp(mission.grasp("pick", base_pose=r.pose, target_xyz=obj.center_xyz, approach_yaw_rad=yaw,
+                                           object_width_m=width, table_top_z_m=TABLE_HEIGHT_M))
+        outcome = self._grasped(r)
+        if outcome is None:
             return None
-        if stage == "close":  # then the check, from the fingers' opening
-            commands.gripper_m = ym.GRIPPER_CLOSED_M
-            if not self._step.step(t):
-                return None
-            verdict = pick_and_place.grasp_check(r.gripper_opening, min(obj.footprint_m))
-            self._note(t, f"object {self._object}: fingers at {r.gripper_opening * 1e3:.1f} mm: {verdict}")
-            if verdict != "held":
-                self._todo = ["back_out"]
-                self._step = ArmPlay([self._plan.retreat], t)
-                commands.gripper_m = ym.GRIPPER_OPEN_M
-                return None
-            self._todo = ["lift"]
-            self._step = ArmPlay([self._plan.lift, self._plan.to_carry], t)
-            return None
-        done = self._step.step(t, commands)
-        if stage == "back_out":
-            commands.gripper_m = ym.GRIPPER_OPEN_M
-            if done:
-                self._step = None
-                return "missed"
-            return None
-        if done:  # lifted and in the carry pose
-            if r.gripper_opening < pick_and_place.HELD_MIN_OPENING_M:
-                self._note(t, f"object {self._object}: slipped out while lifting")
-                self._step = None
-                commands.gripper_m = ym.GRIPPER_OPEN_M
-                return "missed"
-            self._step = None
+        self._step = None
+        self._note(t, f"object {self._object}: {outcome.message}")
+        if outcome.state == "held":
             return "grasped"
-        return None
+        self._to_rest(mission)  # from where the miss left the arm
+        return "missed"
 
     # -- carry ----------------------------------------------------------------------------
 
-    def carry(self, t, r, commands, tools, goals):
+    def carry(self, t, r, tools, mission):
         s = tools.settings
         target = self.tables[self.target]
         if self._step is None:
@@ -400,8 +377,8 @@ class Manipulation:
                 return "unreachable"
             spot, yaw, base, staging = self._spots[self.placed]
             self._place = (spot, yaw)
-            self._step = self._go(goals, base, staging)
-        status = self._drive(t, r, commands)
+            self._step = self._go(mission, base, staging)
+        status = self._drive(r)
         if status == "arrived":
             self._step = None
             return "at_place"
@@ -413,43 +390,24 @@ class Manipulation:
 
     # -- place ----------------------------------------------------------------------------
 
-    def place(self, t, r, commands, tools, goals):
-        s = tools.settings
+    def place(self, t, r, tools, mission):
         obj = self.objects[self._object]
         if self._step is None:
             spot, yaw = self._place
-            centre = np.array([spot[0], spot[1], TABLE_HEIGHT_M + obj.height_m / 2])
-            try:
-                self._plan = pick_and_place.plan_place(tools.kinematics, r.pose, centre, yaw, TABLE_HEIGHT_M, r.arm_q,
-                                                 grasp_offset_z_m=self._plan.grasp_offset_z_m)
-            except IkFailure as e:
-                self.failure = f"no arm motion places the object: {e}"
-                self._note(t, self.failure)
-                return "unreachable"
-            self._todo = ["lower", "open", "leave"]
-            self._step = ArmPlay([self._plan.to_pre_place, self._plan.lower], t)
-        stage = self._todo[0]
-        if stage == "lower":
-            commands.gripper_m = ym.GRIPPER_CLOSED_M
-            if self._step.step(t, commands):
-                self._todo.pop(0)
-                commands.gripper_m = ym.GRIPPER_OPEN_M
-                self._step = Wait(t + s.open_s)
+            centre = (spot[0], spot[1], TABLE_HEIGHT_M + obj.height_m / 2)
+            self._step = Grasp(mission.grasp("place", base_pose=r.pose, target_xyz=centre, approach_yaw_rad=yaw,
+                                           table_top_z_m=TABLE_HEIGHT_M))
+        outcome = self._grasped(r)
+        if outcome is None:
             return None
-        if stage == "open":
-            commands.gripper_m = ym.GRIPPER_OPEN_M
-            if self._step.step(t):
-                self._todo.pop(0)
-                self._step = ArmPlay([self._plan.retreat], t, settle_s=0.0)
-            return None
-        if self._step.step(t, commands):
-            # The arm goes to rest while the base backs out and drives on (the base moves away
-            # from the table, so the arm's clearance only grows).
-            self._arm_background = ArmPlay([self._plan.to_rest], t, settle_s=0.0)
-            self.placed += 1
-            self._note(t, f"object {self._object} placed ({self.placed} so far)")
-            self.objects[self._object] = None
-            self._give_up(self._object)
-            self._step = None
-            return "placed"
-        return None
+        self._step = None
+        if outcome.state != "placed":
+            self.failure = f"the object was not placed: {outcome.message}"
+            self._note(t, self.failure)
+            return "unreachable"
+        self._to_rest(mission)
+        self.placed += 1
+        self._note(t, f"object {self._object} placed ({self.placed} so far)")
+        self.objects[self._object] = None
+        self._give_up(self._object)
+        return "placed"

@@ -11,8 +11,9 @@ the manipulation phases for poses. Its outputs are copies of its state, so the p
 calls into Python.
 
 With `manipulation` (the whole mission) it goes on after navigation_finished through the
-manipulation phases (mission/manipulate.py): it then also reads the arm's and gripper's
-encoders and the depth camera, and commands the arm, the gripper and the camera.
+manipulation phases (mission/manipulate.py): it then also gives the grasp controller
+(manipulation/grasp_controller.py) its requests and reads its status, and it reads the depth
+camera and steers it.
 """
 
 import dataclasses as dc
@@ -25,7 +26,8 @@ from pydrake.systems.framework import LeafSystem
 from youbot_drake import ticks
 from youbot_drake.autonomy.mission.localize import LocalizeSettings, is_localized
 from youbot_drake.autonomy.mission.manipulate import Manipulation, Tools
-from youbot_drake.autonomy.mission.steps import Commands
+from youbot_drake.autonomy.manipulation.grasp_controller import GraspRequest, GraspStatus
+from youbot_drake.autonomy.mission.steps import CameraCommand
 from youbot_drake.autonomy.mission.transitions import FINAL_PHASES, INITIAL_PHASE, next_phase
 from youbot_drake.autonomy.planning.planner import PlannerGoal, PlannerStatus
 
@@ -35,22 +37,23 @@ MANIPULATION_PHASES = ("find_tables", "inspect_tables", "model_table", "fetch", 
 @dc.dataclass
 class Readings:
     """What the mission reads each tick: the estimate, the map, and the planner's status (of
-    the last goal the planner has taken up: compare its goal_id with the goal's)."""
+    the last goal the planner has taken up: compare its goal_id with the goal's) and the grasp
+    controller's (likewise)."""
 
     pose: np.ndarray
     covariance: np.ndarray
     grid: object
     status: PlannerStatus
-    # The whole mission only: encoders and the depth camera.
-    arm_q: np.ndarray | None = None
-    gripper_opening: float = float("nan")
+    # The whole mission only: the grasp controller's status, the camera's encoder and points.
+    grasp: GraspStatus = GraspStatus()
     camera_yaw: float = float("nan")
     camera_points: np.ndarray | None = None
     capture_count: float = 0.0
 
 
 class Mission:
-    """The phase, the phases' memory, the planner's goal, and a log of phase changes."""
+    """The phase, the phases' memory, the requests to the planner and the grasp controller and
+    the camera's command, and a log of phase changes."""
 
     def __init__(self, manipulate: bool = False):
         self.phase = INITIAL_PHASE
@@ -59,7 +62,8 @@ class Mission:
         self.manipulate = manipulate
         # Only the whole mission carries these: Drake deep-copies this state every tick.
         self.manipulation = Manipulation() if manipulate else None
-        self.commands = Commands() if manipulate else None
+        self.grasp_request = GraspRequest()
+        self.camera = CameraCommand()
 
     @property
     def finished(self) -> bool:
@@ -72,6 +76,13 @@ class Mission:
         self._request("pose", _as_tuple(pose), _as_tuple(staging_xy), _as_tuple(undock_xy))
         return self.goal.id
 
+    def grasp(self, kind: str, base_pose=None, target_xyz=None, **request) -> int:
+        """Gives the grasp controller a new request (manipulation.grasp_controller.GraspRequest's
+        fields); returns its id."""
+        self.grasp_request = GraspRequest(self.grasp_request.id + 1, kind, _as_tuple(base_pose), _as_tuple(target_xyz),
+                                          **request)
+        return self.grasp_request.id
+
     def stop(self) -> None:
         if self.goal.kind != "stop":
             self._request("stop")
@@ -81,7 +92,7 @@ class Mission:
 
     def tick(self, t: float, readings: Readings, settings: LocalizeSettings, tools: Tools | None = None) -> None:
         if self.phase in MANIPULATION_PHASES:
-            event = getattr(self.manipulation, self.phase)(t, readings, self.commands, tools, self)
+            event = getattr(self.manipulation, self.phase)(t, readings, tools, self)
         else:
             event = getattr(self, f"_{self.phase}")(readings, settings)
         if event is not None:
@@ -116,11 +127,11 @@ class MissionStateMachine(LeafSystem):
     """Inputs `pose` [x, y, yaw], `covariance` [9], `grid` (the mapper's) and `status` (the
     planner's PlannerStatus). Output `goal` (a PlannerGoal, for the planner).
 
-    With `manipulation` (a mission.manipulate.Tools), also inputs
-    `youbot.arm_position_measured` [5], `youbot.gripper_opening_measured` [1],
-    `youbot.camera_yaw_measured` [1], `camera.points` [3 N], `camera.capture_count` [1], and
-    outputs `youbot.arm_command` [5], `youbot.gripper_command` [1], `youbot.camera_yaw_command`
-    [1], `camera.view_angle` [1], `camera.capture` [1]."""
+    With `manipulation` (a mission.manipulate.Tools), also inputs `grasp_status` (the grasp
+    controller's GraspStatus), `youbot.camera_yaw_measured` [1], `camera.points` [3 N],
+    `camera.capture_count` [1], and outputs `grasp_request` (a GraspRequest),
+    `youbot.camera_yaw_command` [1], `camera.view_angle` [1], `camera.capture` [1]. Every output
+    is a copy of its state."""
 
     def __init__(self, period_s: float, localize: LocalizeSettings = LocalizeSettings(),
                  manipulation: Tools | None = None, num_camera_points: int = 32 * 32):
@@ -140,22 +151,18 @@ class MissionStateMachine(LeafSystem):
         self._encoders = []
         if manipulation is None:
             return
+        self._grasp_status = self.DeclareAbstractInputPort("grasp_status", AbstractValue.Make(GraspStatus()))
         self._encoders = [self.DeclareVectorInputPort(name, size) for name, size in (
-            ("youbot.arm_position_measured", 5), ("youbot.gripper_opening_measured", 1),
-            ("youbot.camera_yaw_measured", 1), ("camera.points", 3 * num_camera_points),
-            ("camera.capture_count", 1))]
-        outputs = {
-            "youbot.arm_command": (5, lambda c: c.arm),
-            "youbot.gripper_command": (1, lambda c: [c.gripper_m]),
-            "youbot.camera_yaw_command": (1, lambda c: [c.camera.yaw_rad]),
-            "camera.view_angle": (1, lambda c: [c.camera.view_angle_rad]),
-            "camera.capture": (1, lambda c: [c.camera.capture]),
-        }
-        state = {self.abstract_state_ticket(self._mission)}
-        for name, (size, value) in outputs.items():
-            self.DeclareVectorOutputPort(
-                name, size, lambda context, out, value=value: out.SetFromVector(value(self.mission(context).commands)),
-                prerequisites_of_calc=state)
+            ("youbot.camera_yaw_measured", 1), ("camera.points", 3 * num_camera_points), ("camera.capture_count", 1))]
+        self._grasp_request = self.DeclareAbstractState(AbstractValue.Make(mission.grasp_request))
+        self.DeclareStateOutputPort("grasp_request", self._grasp_request)
+        camera = CameraCommand()
+        self._camera = {}  # port name -> (discrete state index, the CameraCommand field it holds)
+        for name, field in (("youbot.camera_yaw_command", "yaw_rad"), ("camera.view_angle", "view_angle_rad"),
+                            ("camera.capture", "capture")):
+            index = self.DeclareDiscreteState([float(getattr(camera, field))])
+            self.DeclareStateOutputPort(name, index)
+            self._camera[name] = (index, field)
 
     def mission(self, context) -> Mission:
         """The mission's state in a context (for progress reports and tests; read only)."""
@@ -167,9 +174,13 @@ class MissionStateMachine(LeafSystem):
         readings = Readings(self._pose.Eval(context), self._covariance.Eval(context), self._grid.Eval(context),
                             self._status.Eval(context))
         if self._encoders and mission.phase in MANIPULATION_PHASES:
-            arm, gripper, camera_yaw, points, count = (port.Eval(context) for port in self._encoders)
-            readings = dc.replace(readings, arm_q=arm, gripper_opening=float(gripper[0]), camera_yaw=float(camera_yaw[0]),
+            camera_yaw, points, count = (port.Eval(context) for port in self._encoders)
+            readings = dc.replace(readings, grasp=self._grasp_status.Eval(context), camera_yaw=float(camera_yaw[0]),
                                   camera_points=points, capture_count=float(count[0]))
         mission.tick(context.get_time(), readings, self._settings, self._tools)
         state.get_mutable_abstract_state(self._goal).set_value(mission.goal)
+        if self._encoders:
+            state.get_mutable_abstract_state(self._grasp_request).set_value(mission.grasp_request)
+            for index, field in self._camera.values():
+                state.get_mutable_discrete_state(index).SetAtIndex(0, float(getattr(mission.camera, field)))
         self._timer.record(state, start)

@@ -1,8 +1,8 @@
-"""The manipulation phases' small steps: look with the camera, play arm motions, wait, drive.
+"""The manipulation phases' small steps: look with the camera, drive, move the arm.
 
-Each is a piece of a phase's memory stepped once a control tick; `Commands` holds what they
-command besides the drive (the arm, the gripper, the camera). The drive itself is the
-planner's: a `Drive` step waits for it.
+Each is a piece of a phase's memory stepped once a control tick. The mission steers the camera
+itself (`CameraCommand`, part of its state); the base and the arm are the planner's and the
+grasp controller's: a `Drive` or a `Grasp` step waits for their status on the request it made.
 
 Looking: a series of shots (mission/shots.py), each a camera yaw and a view angle. The
 camera turns on its own yaw joint and its view angle can narrow (the course's `rgbdSensor`:
@@ -17,8 +17,6 @@ import dataclasses as dc
 import math
 
 import numpy as np
-
-from youbot_drake import youbot_model as ym
 
 
 @dc.dataclass(frozen=True)
@@ -35,15 +33,6 @@ class CameraCommand:
     yaw_rad: float = 0.0
     view_angle_rad: float = math.pi / 4
     capture: int = 0
-
-
-@dc.dataclass
-class Commands:
-    """The robot's commands besides the drive: arm angles, gripper opening, camera."""
-
-    arm: np.ndarray = dc.field(default_factory=lambda: np.array(ym.REST_POSE_RAD))
-    gripper_m: float = ym.GRIPPER_OPEN_M
-    camera: CameraCommand = dc.field(default_factory=CameraCommand)
 
 
 class Look:
@@ -95,39 +84,17 @@ class Look:
         self.requested_count = None
 
 
-class ArmPlay:
-    """Plays arm motions one after the other, then holds the last pose for `settle_s`."""
-
-    def __init__(self, motions, t0: float, settle_s: float = 0.3):
-        self.motions = list(motions)
-        self.t0 = t0
-        self.settle_s = settle_s
-
-    def step(self, t: float, commands: Commands) -> bool:
-        elapsed = t - self.t0
-        for motion in self.motions:
-            if elapsed <= motion.duration_s:
-                commands.arm = motion.arm_at(elapsed)
-                commands.gripper_m = motion.gripper_m
-                return False
-            elapsed -= motion.duration_s
-        last = self.motions[-1]
-        commands.arm = last.arm_at(last.duration_s)
-        commands.gripper_m = last.gripper_m
-        return elapsed > self.settle_s
-
-
-@dc.dataclass
-class Wait:
-    until: float
-
-    def step(self, t: float) -> bool:
-        return t >= self.until
-
-
 @dc.dataclass(frozen=True)
 class Drive:
     """The base is on its way to the mission's pose goal `goal_id` (the planner drives it;
     the mission reads the planner's status)."""
 
     goal_id: int
+
+
+@dc.dataclass(frozen=True)
+class Grasp:
+    """The arm is at the mission's grasp request `request_id` (the grasp controller moves it;
+    the mission reads its status)."""
+
+    request_id: int
