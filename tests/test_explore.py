@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import pytest
+from PIL import Image
 
 from youbot_drake.runs.explore import ExploreOptions, run_exploration
 from youbot_drake.station.scenario import load_scenario
@@ -35,7 +36,10 @@ def test_the_run_writes_its_outputs(small_house_run):
                 "collisions", "tick_ms_median", "tick_ms_p95", "pose_rmse_m"]:
         assert key in written, key
     assert written["milestone"] == "1.i" and written["localization"] == "gps"
-    assert (out / "map.png").read_bytes().startswith(b"\x89PNG")
+    with Image.open(out / "map.png") as picture:  # the map with the driven and the estimated paths
+        assert picture.size == (840, 840)
+        colours = {c for _, c in picture.convert("RGB").getcolors(1 << 22)}
+    assert {(0xE8, 0x59, 0x0C), (0x19, 0x71, 0xC2)} <= colours
     assert (out / "map.pgm").is_file() and "resolution" in (out / "map.yaml").read_text()
     assert not list(out.glob(".partial-*"))
 

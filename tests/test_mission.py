@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from PIL import Image
 
 from youbot_drake.evaluation.true_map import true_map
 from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
@@ -41,7 +42,10 @@ def test_from_a_map_beside_table_1_it_moves_one_object_upright_onto_the_target_t
     for name, o in m["object_outcomes"].items():  # the others stand where they stood
         if name not in moved:
             assert np.linalg.norm(np.array(o["xyz"][:2]) - start[name][:2]) < 0.01, name
-    assert (tmp_path / "tables.png").stat().st_size > 10_000
+    with Image.open(tmp_path / "tables.png") as picture:  # the map and a close-up of each of the three tables
+        assert picture.size == (1560, 480)
+        colours = {c for _, c in picture.convert("RGB").getcolors(1 << 22)}
+    assert {(0x18, 0x64, 0xAB), (0x2B, 0x8A, 0x3E), (0xC9, 0x2A, 0x2A)} <= colours  # target, spread, packed
     assert sorted(m["table_roles"].values()) == ["empty", "packed", "spread"]
 
 
