@@ -6,27 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
 from youbot_drake.autonomy.mission.base_poses import footprint_clearance_m
 from youbot_drake.autonomy.mission.shots import sweep
 from youbot_drake.autonomy.planning.goto import GoTo, GoToSettings
 from youbot_drake.planar import rotate, wrap_angle
-
-TABLE_XY = np.array([1.0, 0.0])
-
-
-def room_with_table() -> OccupancyGrid:
-    """A 6 x 6 m room (walls mapped) with a 0.8 m table ring at TABLE_XY; the rest free."""
-    grid = OccupancyGrid(GridSettings(size_m=8.0))
-    s = grid.settings
-    rows, cols = np.indices(grid.shape)
-    xy = grid.cell_to_world(np.stack([rows, cols], axis=-1))
-    inside = (np.abs(xy[..., 0]) < 3.0) & (np.abs(xy[..., 1]) < 3.0)
-    wall = inside & ((np.abs(xy[..., 0]) > 2.9) | (np.abs(xy[..., 1]) > 2.9))
-    ring = np.abs(np.linalg.norm(xy - TABLE_XY, axis=-1) - 0.4) < 0.03
-    grid.logodds[inside] = s.min_logodds
-    grid.logodds[wall | ring] = s.max_logodds
-    return grid
+from synthetic_maps import TABLE_XY, room_with_table
 
 
 def drive(goto: GoTo, grid, pose, dt=0.05, max_s=120.0):

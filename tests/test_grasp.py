@@ -17,11 +17,6 @@ from youbot_drake.station.scenario import load_scenario
 TABLE1 = np.array([-3.0, -6.0])
 
 
-@pytest.fixture(scope="module")
-def house():
-    return load_scenario("house_2022")
-
-
 def by_name(scenario, name):
     return next(o for o in scenario.house.objects if o.name == name)
 

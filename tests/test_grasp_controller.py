@@ -30,16 +30,6 @@ TABLE1 = np.array([-3.0, -6.0])
 TARGET_TABLE = np.array([-4.5, 2.0])
 
 
-@pytest.fixture(scope="module")
-def house():
-    return load_scenario("house_2022")
-
-
-@pytest.fixture(scope="module")
-def kin():
-    return YoubotKinematics()
-
-
 def pick_request(house, name="redRectangle", request_id=1, **changes):
     obj = next(o for o in house.house.objects if o.name == name)
     center = np.array(obj.xyz_m)

@@ -41,16 +41,6 @@ TABLE1_OBJECTS = ["redRectangle", "yellowRectangle", "greenRectangle", "redCylin
 TARGET_TABLE = np.array([-4.5, 2.0])
 
 
-@pytest.fixture(scope="module")
-def house():
-    return load_scenario("house_2022")
-
-
-@pytest.fixture(scope="module")
-def kin():
-    return YoubotKinematics()
-
-
 def by_name(scenario, name):
     return next(o for o in scenario.house.objects if o.name == name)
 

@@ -11,30 +11,12 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from youbot_drake import ticks
-from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
 from youbot_drake.autonomy.planning.planner import Planner, PlannerGoal
 from youbot_drake.planar import rotate, wrap_angle
+from synthetic_maps import TABLE_XY, room_with_table
 
 PERIOD = 0.05
-TABLE_XY = np.array([1.0, 0.0])
 ANGLES = np.linspace(-2 * math.pi / 3, 2 * math.pi / 3, 512)
-
-
-def room_with_table(unknown_corner: bool = False) -> OccupancyGrid:
-    """A 6 x 6 m room (walls mapped) with a 0.8 m table ring at TABLE_XY; the rest free (or,
-    with `unknown_corner`, one corner of the room not seen yet)."""
-    grid = OccupancyGrid(GridSettings(size_m=8.0))
-    s = grid.settings
-    rows, cols = np.indices(grid.shape)
-    xy = grid.cell_to_world(np.stack([rows, cols], axis=-1))
-    inside = (np.abs(xy[..., 0]) < 3.0) & (np.abs(xy[..., 1]) < 3.0)
-    wall = inside & ((np.abs(xy[..., 0]) > 2.9) | (np.abs(xy[..., 1]) > 2.9))
-    ring = np.abs(np.linalg.norm(xy - TABLE_XY, axis=-1) - 0.4) < 0.03
-    grid.logodds[inside] = s.min_logodds
-    grid.logodds[wall | ring] = s.max_logodds
-    if unknown_corner:
-        grid.logodds[(xy[..., 0] < -1.5) & (xy[..., 1] > 1.5)] = 0.0
-    return grid
 
 
 class Bench:

@@ -11,11 +11,6 @@ from youbot_drake.station.station import make_station
 
 
 @pytest.fixture(scope="module")
-def house():
-    return load_scenario("house_2022")
-
-
-@pytest.fixture(scope="module")
 def open_floor():
     """A bare floor with room to drive in every direction."""
     return parse_scenario("name: open_floor\nhouse: {size_m: 30}\nrobot_start: {xy_m: [0, 0], yaw_deg: 30}\n")

@@ -197,6 +197,13 @@ def carry_configuration(kin: YoubotKinematics, carry: CarryPose = CarryPose(),
     return tuck_configuration(kin, 0.0, carry, grasp)
 
 
+def _through_the_tuck(kin: YoubotKinematics, start_q, end_q, carry: CarryPose, grasp: SideGrasp,
+                      timing: MotionTiming):
+    """The joint path from start_q to end_q through the tuck over the chassis, turning J0 there."""
+    return joint_path([start_q, tuck_configuration(kin, start_q[0], carry, grasp),
+                       tuck_configuration(kin, end_q[0], carry, grasp), end_q], timing)
+
+
 def plan_pick(kin: YoubotKinematics, base_pose_xyyaw, object_center_W, approach_yaw_W: float,
               table_top_z: float, start_q, grasp: SideGrasp = SideGrasp(), carry: CarryPose = CarryPose(),
               timing: MotionTiming = MotionTiming()) -> PickPlan:
@@ -225,8 +232,7 @@ def plan_pick(kin: YoubotKinematics, base_pose_xyyaw, object_center_W, approach_
 
     q_pre = kin.solve(pre_B, f.approach_B, f.fingers_B)
     start_q = np.asarray(start_q, dtype=float)
-    to_pre = joint_path([start_q, tuck_configuration(kin, start_q[0], carry, grasp),
-                         tuck_configuration(kin, q_pre[0], carry, grasp), q_pre], timing)
+    to_pre = _through_the_tuck(kin, start_q, q_pre, carry, grasp, timing)
     to_pre_grasp = ArmMotion.joined("to_pre_grasp", to_pre, start_q, ym.GRIPPER_OPEN_M, timing)
     in_arm, q_grasp = tip_line(kin, pre_B, grasp_B, f.approach_B, f.fingers_B, q_pre, timing)
     approach = ArmMotion("approach", in_arm, ym.GRIPPER_OPEN_M)
@@ -274,8 +280,7 @@ def plan_place(kin: YoubotKinematics, base_pose_xyyaw, place_center_W, approach_
 
     q_above = kin.solve(above_B, f.approach_B, f.fingers_B)
     start_q = np.asarray(start_q, dtype=float)
-    to_pre = joint_path([start_q, tuck_configuration(kin, start_q[0], carry, grasp),
-                         tuck_configuration(kin, q_above[0], carry, grasp), q_above], timing)
+    to_pre = _through_the_tuck(kin, start_q, q_above, carry, grasp, timing)
     to_pre_place = ArmMotion.joined("to_pre_place", to_pre, start_q, ym.GRIPPER_CLOSED_M, timing)
     down_arm, q_placed = tip_line(kin, above_B, placed_B, f.approach_B, f.fingers_B, q_above, timing)
     lower = ArmMotion("lower", down_arm, ym.GRIPPER_CLOSED_M)
