@@ -12,7 +12,6 @@ from youbot_drake import youbot_model as ym
 from youbot_drake.autonomy.manipulation.base_placement import base_pose_beside, chassis_clearance_m
 from youbot_drake.autonomy.manipulation.kinematics import YoubotKinematics, world_from_base
 from youbot_drake.autonomy.manipulation.pick_and_place import carry_configuration, tip_height_for
-from youbot_drake.station.scenario import load_scenario
 
 TABLE1 = np.array([-3.0, -6.0])
 

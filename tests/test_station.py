@@ -6,7 +6,7 @@ from pydrake.systems.analysis import Simulator
 
 from youbot_drake import youbot_model as ym
 from youbot_drake.station.driver import BaseLimits
-from youbot_drake.station.scenario import load_scenario, parse_scenario
+from youbot_drake.station.scenario import parse_scenario
 from youbot_drake.station.station import make_station
 
 
