@@ -65,3 +65,31 @@ def test_sleeping_objects_wake_when_the_robot_comes():
     states = dict(zip((o.name for o in scenario.house.objects), sim.sleep.asleep(sim.plant_context)))
     assert not states["yellowCylinder"], states  # on table 2, now beside the robot
     assert states["greenRectangle"], states  # table 1's far side, left behind
+
+
+def contact_bodies(sim):
+    """The bodies with geometry within 1 mm of another's that contact may use (unfiltered)."""
+    query = sim.scene_graph.get_query_output_port().Eval(sim.scene_graph_context)
+    inspector = query.inspector()
+    ids = [g for p in query.ComputeSignedDistancePairwiseClosestPoints(1e-3) for g in (p.id_A, p.id_B)]
+    return {sim.plant.GetBodyFromFrameId(inspector.GetFrameId(g)).name() for g in ids}
+
+
+def test_a_sleeping_object_is_out_of_contact_until_it_wakes():
+    scenario = load_scenario("house_2022")
+    sim = simulation(scenario)
+    names = {o.name for o in scenario.house.objects}
+    sim.advance_to(0.3)
+    assert not any(sim.sleep.asleep(sim.plant_context))
+    assert names <= contact_bodies(sim)  # settled on their supports
+    sim.advance_to(1.0)
+    assert all(sim.sleep.asleep(sim.plant_context))
+    assert all(sim.sleep.out_of_contact(sim.scene_graph_context))
+    assert not names & contact_bodies(sim)
+    drive = sim.station.GetInputPort("youbot.drive_command")
+    drive.FixValue(sim.station_context, [0.0, 0.3, 0.0])  # leftward: east along the tables
+    sim.advance_to(6.0)
+    states = dict(zip((o.name for o in scenario.house.objects), sim.sleep.out_of_contact(sim.scene_graph_context)))
+    assert not states["yellowCylinder"] and states["greenRectangle"], states
+    assert "yellowCylinder" in contact_bodies(sim)  # back on its supports
+    assert "greenRectangle" not in contact_bodies(sim)

@@ -1,12 +1,15 @@
 """Running a station: a simulator stepped at the control rate, with resting objects asleep.
 
-Contact between the ten objects and their tables costs most of a plant step (measured on
-house_2022: 5x real time with them, 16x with them locked), while for most of a mission no
-part of the robot is anywhere near them. So, as game physics engines do, an object that has
-come to rest with no part of the robot near is put to sleep: its floating joint is locked
-(SAP then leaves it out of the problem) until part of the robot comes near again or an
-awake object moves close to it. Sleeping is physics bookkeeping on the world side; the
-robot's program knows nothing of it.
+Contact between the ten objects and their tables costs most of a plant step, while for most
+of a mission no part of the robot is anywhere near them. So, as game physics engines do, an
+object that has come to rest with no part of the robot near is put to sleep: its floating
+joint is locked (SAP leaves its degrees of freedom out of the problem) and its collision
+geometry is filtered out of contact (a transient filter in the scene graph's context), until
+part of the robot comes near again or an awake object moves close to it. Locking alone left
+the geometry queries and the contact constraints of its support points in every step: on
+house_2022 with the robot standing, 0.98 ms a 5 ms step with the objects locked, 0.42 ms
+locked and filtered, 0.46 ms without the objects at all. Sleeping is physics bookkeeping on
+the world side; the robot's program knows nothing of it.
 """
 
 from __future__ import annotations
@@ -14,7 +17,10 @@ from __future__ import annotations
 import dataclasses as dc
 
 import numpy as np
+from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, Role
 from pydrake.systems.analysis import Simulator
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
 
 from youbot_drake import youbot_model as ym
 
@@ -25,6 +31,10 @@ class SleepSettings:
     wake_distance_m: float = 0.6
     # An awake moving object wakes objects this close to it (m).
     neighbour_distance_m: float = 0.3
+    # Objects whose bounding spheres come this close (m) are one island: they push on each
+    # other, so they sleep and wake together (one woken alone beside a sleeping neighbour
+    # that is out of contact was measured to jump, 80 mm/s, when the neighbour woke).
+    island_gap_m: float = 0.01
     rest_speed_m_s: float = 0.005
     rest_angular_speed_rad_s: float = 0.05
     # How long an object must rest before it sleeps (s).
@@ -32,50 +42,84 @@ class SleepSettings:
 
 
 class ObjectSleep:
-    """Locks resting objects far from the robot and unlocks them when it comes near."""
+    """Puts resting objects far from the robot to sleep (locked, out of contact) and wakes them
+    when it comes near, an island of touching objects at a time. The filters it applies live
+    in the scene graph's context: one ObjectSleep serves one simulation's context."""
 
-    def __init__(self, plant, object_names, settings: SleepSettings = SleepSettings()):
+    def __init__(self, plant, scene_graph, objects, settings: SleepSettings = SleepSettings()):
         self._plant = plant
+        self._scene_graph = scene_graph
         self._settings = settings
-        self._objects = [plant.GetBodyByName(name) for name in object_names]
+        self._objects = [plant.GetBodyByName(o.name) for o in objects]
+        self._radius = np.array([np.linalg.norm(o.size_m) / 2 for o in objects])
         youbot = plant.GetModelInstanceByName(ym.MODEL_NAME)
         self._robot = [plant.get_body(i) for i in plant.GetBodyIndices(youbot)]
         self._rest_since = [None] * len(self._objects)
+        everything = GeometrySet(scene_graph.model_inspector().GetAllGeometryIds(Role.kProximity))
+        # A sleeping object's geometry touches nothing, itself included.
+        self._out_of_contact = [
+            CollisionFilterDeclaration()
+            .ExcludeBetween(GeometrySet(plant.GetCollisionGeometriesForBody(body)), everything)
+            for body in self._objects
+        ]
+        self._filters = [None] * len(self._objects)  # the transient filter of each sleeping object
 
     def asleep(self, plant_context) -> list[bool]:
         return [body.is_locked(plant_context) for body in self._objects]
 
-    def update(self, plant_context) -> None:
+    def out_of_contact(self, scene_graph_context) -> list[bool]:
+        """Whether each object's geometry is filtered out of contact in this context."""
+        manager = self._scene_graph.collision_filter_manager(scene_graph_context)
+        return [f is not None and manager.IsActive(f) for f in self._filters]
+
+    def _sleep(self, i, plant_context, scene_graph_context) -> None:
+        self._objects[i].Lock(plant_context)
+        manager = self._scene_graph.collision_filter_manager(scene_graph_context)
+        self._filters[i] = manager.ApplyTransient(self._out_of_contact[i])
+
+    def _wake(self, i, plant_context, scene_graph_context) -> None:
+        self._objects[i].Unlock(plant_context)
+        if self._filters[i] is not None:
+            self._scene_graph.collision_filter_manager(scene_graph_context).RemoveDeclaration(self._filters[i])
+            self._filters[i] = None
+
+    def islands(self, where: np.ndarray) -> list[np.ndarray]:
+        """The objects (indices) in groups whose bounding spheres are within island_gap_m."""
+        gap = np.linalg.norm(where[:, None] - where[None], axis=2) - self._radius[:, None] - self._radius[None]
+        _, label = connected_components(csr_matrix(gap < self._settings.island_gap_m), directed=False)
+        return [np.flatnonzero(label == k) for k in range(label.max() + 1)]
+
+    def update(self, plant_context, scene_graph_context) -> None:
         plant, s = self._plant, self._settings
         t = plant_context.get_time()
         robot = np.array([plant.EvalBodyPoseInWorld(plant_context, b).translation() for b in self._robot])
         where = np.array([plant.EvalBodyPoseInWorld(plant_context, b).translation() for b in self._objects])
-        moving = []
+        locked = np.array(self.asleep(plant_context))
+        moving = np.zeros(len(self._objects), dtype=bool)
         for i, body in enumerate(self._objects):
-            if body.is_locked(plant_context):
+            if locked[i]:
                 continue
             v = plant.EvalBodySpatialVelocityInWorld(plant_context, body)
-            resting = (np.linalg.norm(v.translational()) < s.rest_speed_m_s
-                       and np.linalg.norm(v.rotational()) < s.rest_angular_speed_rad_s)
-            if not resting:
-                moving.append(where[i])
+            moving[i] = (np.linalg.norm(v.translational()) >= s.rest_speed_m_s
+                         or np.linalg.norm(v.rotational()) >= s.rest_angular_speed_rad_s)
+            if moving[i]:
                 self._rest_since[i] = None
             elif self._rest_since[i] is None:
                 self._rest_since[i] = t
         robot_near = np.min(np.linalg.norm(where[:, None] - robot[None], axis=2), axis=1) < s.wake_distance_m
-        if moving:
-            mover_near = np.min(np.linalg.norm(where[:, None] - np.array(moving)[None], axis=2), axis=1)
-            mover_near = mover_near < s.neighbour_distance_m
-        else:
-            mover_near = np.zeros(len(self._objects), dtype=bool)
-        for i, body in enumerate(self._objects):
-            if body.is_locked(plant_context):
-                if robot_near[i] or mover_near[i]:
-                    body.Unlock(plant_context)
+        mover_near = np.zeros(len(self._objects), dtype=bool)
+        if moving.any():
+            gap = np.linalg.norm(where[:, None] - where[moving][None], axis=2)
+            mover_near = np.min(gap, axis=1) < s.neighbour_distance_m
+        for island in self.islands(where):
+            if (robot_near[island] | mover_near[island]).any():
+                for i in island[locked[island]]:
+                    self._wake(i, plant_context, scene_graph_context)
                     self._rest_since[i] = t
-            elif (not robot_near[i] and self._rest_since[i] is not None
-                  and t - self._rest_since[i] >= s.rest_time_s):
-                body.Lock(plant_context)
+            elif all(locked[i] or (self._rest_since[i] is not None and t - self._rest_since[i] >= s.rest_time_s)
+                     for i in island):
+                for i in island[~locked[island]]:
+                    self._sleep(i, plant_context, scene_graph_context)
 
 
 class StationSimulation:
@@ -91,12 +135,14 @@ class StationSimulation:
         self.station = station
         self.scenario = scenario
         self.plant = station.GetSubsystemByName("plant")
+        self.scene_graph = station.GetSubsystemByName("scene_graph")
         self.simulator = Simulator(diagram)
         self.context = self.simulator.get_mutable_context()
         self.station_context = station.GetMyMutableContextFromRoot(self.context)
         self.plant_context = self.plant.GetMyMutableContextFromRoot(self.context)
-        names = [o.name for o in scenario.house.objects]
-        self.sleep = ObjectSleep(self.plant, names) if (sleep_objects and names) else None
+        self.scene_graph_context = self.scene_graph.GetMyMutableContextFromRoot(self.context)
+        objects = scenario.house.objects
+        self.sleep = ObjectSleep(self.plant, self.scene_graph, objects) if (sleep_objects and objects) else None
         self.simulator.Initialize()
 
     @property
@@ -111,4 +157,4 @@ class StationSimulation:
             step_end = min(t_end, (np.floor(self.time / period + 1e-9) + 1) * period)
             self.simulator.AdvanceTo(step_end)
             if self.sleep is not None:
-                self.sleep.update(self.plant_context)
+                self.sleep.update(self.plant_context, self.scene_graph_context)
