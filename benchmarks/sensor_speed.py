@@ -1,13 +1,14 @@
-"""The render-based sensors' cost per reading in house_2022: a lidar scan, a 32 x 32 depth
-capture, a 512 x 512 colour capture.
+"""The sensors' cost per reading in house_2022: a lidar scan (cast rays), a 32 x 32 depth
+capture and a 512 x 512 colour capture (rendered).
 
     python -m benchmarks.sensor_speed [--calls 200] [--out out/bench]
 
 The youBot stands at its start and turns on the spot between readings (a new pose each call,
 the scene graph's poses brought up to date before the clock starts, as a plant step leaves
 them), so each reading is one full render of a changed scene through the system's own update,
-as in a simulation: it includes bringing the sensors' renderer up to date (the objects rest,
-the robot is not in it, so nothing is registered again). Medians
+as in a simulation: it includes reading the shapes' poses (lidar) or bringing the camera's
+renderer up to date (the objects rest, the robot is not in it, so nothing is registered
+again). Medians
 of many calls after a warm-up; the first frame (VTK's set-up) is reported on its own.
 Target: a lidar scan under 3 ms (the robot's whole control tick has 50 ms).
 """
@@ -41,9 +42,9 @@ def build():
     youbot = add_world(plant, scenario)
     plant.Finalize()
     set_start_pose(plant, youbot, scenario)
-    renderer = SensorRenderer(plant, scene_graph, youbot)  # shared, as in the station
+    renderer = SensorRenderer(plant, scene_graph, youbot)  # shared by the cameras
     systems = {
-        "lidar_scan_ms": add_lidar(builder, plant, scene_graph, youbot, LidarSettings(), renderer=renderer),
+        "lidar_scan_ms": add_lidar(builder, plant, scene_graph, youbot, LidarSettings()),
         "depth_capture_32x32_ms": add_camera(builder, plant, scene_graph, youbot,
                                              CameraSettings(color=False, mode="continuous"),
                                              name="youbot.camera_depth", renderer=renderer),
@@ -89,7 +90,7 @@ def main(argv=None):
     for label, system in systems.items():
         calls = args.calls if "color" not in label else max(args.calls // 4, 10)
         results[label] = time_readings(diagram, plant, scene_graph, youbot, system, calls)
-    print("render-based sensors in house_2022, ms per reading (median, p10-p90, first frame):")
+    print("sensors in house_2022, ms per reading (median, p10-p90, first frame):")
     for label, r in results.items():
         target = TARGETS_MS.get(label)
         verdict = "" if target is None else f"   target < {target:g} ms: {'met' if r['median'] < target else 'MISSED'}"

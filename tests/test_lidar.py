@@ -1,4 +1,6 @@
-"""The Hokuyo lidar against geometry computed by hand from a small test house.
+"""The Hokuyo lidar against geometry computed by hand from a small test house, and against
+depth strips rendered at the same poses (the lidar's former implementation, and what the
+camera still does), there and in house_2022.
 
 The house: 12 x 12 m, four outer walls, a 3 m wall 2 m in front of the robot (past its ends
 the rays go further than the lidar's 5 m), one table (0.8 m across, top 0.185 m: above the 0.174 m scan
@@ -13,14 +15,23 @@ import math
 import numpy as np
 import pytest
 from pydrake.geometry import Role
-from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
 from youbot_drake import youbot_model as ym
-from youbot_drake.station.scenario import parse_scenario
+from pydrake.systems.sensors import ImageDepth32F
+
+from youbot_drake.station.scenario import load_scenario, parse_scenario
 from youbot_drake.station.sensors.lidar import HokuyoLidar, LidarSettings, add_lidar
-from youbot_drake.station.sensors.rendering import SensorRenderer
+from youbot_drake.station.sensors.ray_cast import SceneShapes
+from youbot_drake.station.sensors.rendering import (
+    R_SENSOR_CAMERA,
+    SensorRenderer,
+    depth_camera,
+    pinhole,
+    pixel_rays,
+)
 from youbot_drake.station.station import add_world, set_start_pose
 
 BASE_XY, BASE_YAW_DEG = (-1.2, -0.4), 15.0
@@ -72,15 +83,15 @@ def scenario():
     return parse_scenario(_scenario_text())
 
 
-def _build(scenario, hide_robot=True):
+def _build(scenario):
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
     youbot = add_world(plant, scenario)
     plant.Finalize()
     set_start_pose(plant, youbot, scenario)
-    # hide_robot=False: what the lidar would see if the robot's body were in its renderer.
-    renderer = SensorRenderer(plant, scene_graph, youbot, hide_robot=hide_robot)
-    lidar = add_lidar(builder, plant, scene_graph, youbot, LidarSettings(), renderer=renderer)
+    lidar = add_lidar(builder, plant, scene_graph, youbot, LidarSettings())
+    # For the rendered strips the scan is compared with.
+    renderer = SensorRenderer(plant, scene_graph, youbot)
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     lidar_context = lidar.GetMyMutableContextFromRoot(context)
@@ -253,8 +264,13 @@ def test_the_table_is_a_circle_and_the_object_on_it_is_unseen(scan):
 
 
 def test_the_arm_is_hidden(scenario, scan):
-    visible = _build(scenario, hide_robot=False)
-    blocked = (visible["hit"] == 1.0) & (visible["ranges"] < 0.3)
+    # What the lidar's rays would meet if the robot's body were among the shapes they see.
+    query = scan["lidar"].GetInputPort("query_object").Eval(scan["lidar"].GetMyContextFromRoot(scan["context"]))
+    X_WS = _sensor_pose(scan)
+    a = scan["angles"]
+    directions = (X_WS.rotation().matrix() @ np.vstack([np.cos(a), np.sin(a), np.zeros_like(a)])).T
+    seen = SceneShapes(scan["scene_graph"].model_inspector()).cast(query, X_WS.translation(), directions)
+    blocked = seen < 0.3
     assert blocked.sum() >= 20, "the test's arm pose should cross the scan plane in front"
     angles_world = scan["angles"][blocked] + math.radians(BASE_YAW_DEG)
     expected = expected_ranges(scenario, angles_world)
@@ -262,8 +278,10 @@ def test_the_arm_is_hidden(scenario, scan):
     assert np.all(scan["ranges"][blocked] > 1.0), "the rays through the arm see the house"
 
 
-def test_hiding_keeps_the_robot_in_the_illustration(scan):
+def test_the_renderer_hides_the_robot_and_keeps_its_roles(scan):
+    """The camera's renderer (rendering.py), as the rendered strips here use it."""
     plant, scene_graph, renderer = scan["plant"], scan["scene_graph"], scan["renderer"]
+    renderer.update(scan["lidar"].GetInputPort("query_object").Eval(scan["lidar"].GetMyContextFromRoot(scan["context"])))
     inspector = scene_graph.model_inspector()
     geometries = [g for body in plant.GetBodyIndices(scan["youbot"])
                   for g in inspector.GetGeometries(plant.GetBodyFrameIdOrThrow(body))]
@@ -285,14 +303,15 @@ def test_hiding_keeps_the_robot_in_the_illustration(scan):
 
 def test_an_object_that_moves_is_seen_where_it_went(scenario):
     """The bar, teleported from its table to stand upright in the scan plane straight ahead,
-    is in the next scan, and again after a second move; nothing is registered again while
-    nothing moves."""
+    is in the next scan, and again after a second move; the renderer registers again only
+    what moved."""
     rig = _build(scenario)
     plant, lidar, renderer = rig["plant"], rig["lidar"], rig["renderer"]
     plant_context = plant.GetMyMutableContextFromRoot(rig["context"])
     lidar_context = lidar.GetMyMutableContextFromRoot(rig["context"])
     query = lidar.GetInputPort("query_object").Eval(lidar_context)
-    assert renderer.update(query) == 0, "the scan registered everything; nothing has moved since"
+    assert renderer.update(query) > 0, "the first update registers everything that may move"
+    assert renderer.update(query) == 0, "nothing has moved since"
     bar = plant.GetBodyByName("bar")
     yaw = math.radians(BASE_YAW_DEG)
     forward = np.array([math.cos(yaw), math.sin(yaw)])
@@ -310,7 +329,9 @@ def test_an_object_that_moves_is_seen_where_it_went(scenario):
         on_face = np.abs(face * np.tan(angles)) < 0.025
         assert on_face.sum() >= 10
         np.testing.assert_allclose(ranges[on_face], face / np.cos(angles[on_face]), atol=0.005)
-        assert renderer.update(lidar.GetInputPort("query_object").Eval(lidar_context)) == 0
+        assert renderer.update(lidar.GetInputPort("query_object").Eval(lidar_context)) == 1
+        assert_equals_rendered(rig, lidar.GetOutputPort("ranges").Eval(lidar_context),
+                               lidar.GetOutputPort("hit").Eval(lidar_context) == 1.0)
 
 
 def test_default_settings_are_the_course_fast_hokuyo():
@@ -340,3 +361,70 @@ def test_bad_settings_are_named(field, value):
     assert [p[0] for p in problems] == [field], problems
     with pytest.raises(ValueError, match=field):  # before it looks at the plant
         HokuyoLidar(None, None, None, settings)
+
+
+# ---------------------------------------------------------------------------------------
+# The same scan rendered: two 256 x 2 depth strips, row 0 on the scan plane.
+
+
+def _sensor_pose(rig) -> RigidTransform:
+    plant = rig["plant"]
+    return plant.GetFrameByName(ym.HOKUYO_FRAME, rig["youbot"]).CalcPoseInWorld(plant.GetMyContextFromRoot(rig["context"]))
+
+
+def rendered_scan(rig, settings=LidarSettings()):
+    """(ranges with inf for no return, angles) from depth strips rendered at the sensor's pose."""
+    query = rig["lidar"].GetInputPort("query_object").Eval(rig["lidar"].GetMyContextFromRoot(rig["context"]))
+    renderer = rig["renderer"]
+    renderer.update(query)
+    X_WS = _sensor_pose(rig)
+    width = settings.pixels_per_strip
+    half_fov = math.radians(settings.strip_fov_deg) / 2
+    info = pinhole(width, 2, (width / 2) / math.tan(half_fov), center_y=0.5)
+    camera = depth_camera(info, settings.range_min_m * math.cos(half_fov), settings.range_max_m)
+    x_over_z = pixel_rays(info)[0][0]
+    ranges, angles = [], []
+    for yaw_deg in settings.strip_yaws_deg:
+        X_WC = X_WS @ RigidTransform(RotationMatrix.MakeZRotation(math.radians(yaw_deg)) @ R_SENSOR_CAMERA)
+        depth = np.asarray(renderer.render_depth(camera, X_WC, ImageDepth32F(width, 2)).data)[0, :, 0]
+        with np.errstate(invalid="ignore"):
+            ranges.append(depth * np.sqrt(1 + x_over_z**2))
+        angles.append(math.radians(yaw_deg) - np.arctan(x_over_z))
+    ranges, angles = np.concatenate(ranges), np.concatenate(angles)
+    order = np.argsort(angles, kind="stable")
+    ranges = ranges[order]
+    ranges[~((ranges >= settings.range_min_m) & (ranges <= settings.range_max_m))] = np.inf
+    return ranges, angles[order]
+
+
+def assert_equals_rendered(rig, ranges, hit, settings=LidarSettings()):
+    """The same rays return as in the rendered strips, at the same ranges: within 3 mm, or 1 cm
+    for a ray meeting a cylinder (drawn as a prism) at more than 80 deg from its normal.
+    Returns the range differences of the rays that return in both."""
+    rendered, angles = rendered_scan(rig, settings)
+    np.testing.assert_allclose(rig["angles"], angles, atol=1e-12)
+    returned = np.isfinite(rendered)
+    # A ray within 3 mm of the range limit, or grazing a surface, may go either way.
+    edge = np.abs(np.where(returned, rendered, ranges) - settings.range_max_m) < 0.003
+    disagree = (returned != hit) & ~edge
+    assert disagree.sum() <= 2, np.flatnonzero(disagree)
+    both = returned & hit
+    error = np.abs(ranges[both] - rendered[both])
+    assert np.percentile(error, 95) < 0.003, np.percentile(error, 95)
+    assert error.max() < 0.01, error.max()
+    return error
+
+
+def test_the_scan_equals_the_rendered_strips(scan):
+    error = assert_equals_rendered(scan, scan["ranges"], scan["hit"] == 1.0)
+    assert len(error) > 200
+
+
+@pytest.mark.parametrize("xy_m, yaw_deg", [((-5.0, -6.0), 0.0), ((-3.0, -5.2), 30.0), ((2.0, 1.0), 135.0),
+                                            ((0.0, -2.0), -90.0)])
+def test_in_house_2022_the_scan_equals_the_rendered_strips(xy_m, yaw_deg):
+    scenario = load_scenario("house_2022")
+    scenario.robot_start.xy_m, scenario.robot_start.yaw_deg = list(xy_m), yaw_deg
+    rig = _build(scenario)
+    error = assert_equals_rendered(rig, rig["ranges"], rig["hit"] == 1.0)
+    assert len(error) > 100

@@ -117,11 +117,12 @@ def sensor_seed(scenario: Scenario, sensor: str) -> np.random.SeedSequence:
 
 def add_sensors(builder, plant, scene_graph, youbot, driver, scenario: Scenario) -> None:
     """The lidar, the RGB-D camera, GPS, compass, beacons and odometry, with their ports exported.
-    The lidar and the camera share one render engine of their own, not in the scene graph (see
-    sensors/rendering.py), so the plant's steps do not keep a renderer's poses up to date."""
+    The lidar casts rays (sensors/ray_cast.py); the camera renders on a render engine of its own,
+    not in the scene graph (see sensors/rendering.py), so the plant's steps do not keep a
+    renderer's poses up to date."""
     settings = scenario.sensors
     renderer = SensorRenderer(plant, scene_graph, youbot)
-    lidar = add_lidar(builder, plant, scene_graph, youbot, settings.lidar, name="hokuyo", renderer=renderer)
+    lidar = add_lidar(builder, plant, scene_graph, youbot, settings.lidar, name="hokuyo")
     camera = add_camera(builder, plant, scene_graph, youbot, settings.camera, name="camera", renderer=renderer)
     for port in ("view_angle", "capture"):
         builder.ExportInput(camera.GetInputPort(port), f"camera.{port}")

@@ -1,5 +1,5 @@
-"""What the render-based sensors (lidar, RGB-D camera) share: one private VTK render engine
-that sees the world but not the robot, and the pinhole model of a rendered pixel.
+"""The RGB-D camera's renderer: one private VTK render engine that sees the world but not the
+robot, and the pinhole model of a rendered pixel (the lidar's rays follow it too).
 
 Why a private engine: a renderer added to the SceneGraph (`AddRenderer`) has its poses brought
 up to date at every plant step, rendered or not; in the driving scene that alone took the
