@@ -3,17 +3,17 @@
 Each control step the sensor returns the distance from the robot's base centre to every
 beacon plus independent N(0, noise_std_m) noise; with a range limit (milestone 1.iii) a beacon
 further away returns NaN (not heard). The beacons' positions are published too: the course
-lets the robot read them.
+lets the robot read them. The noise stream is numeric discrete state (noise.py).
 """
 
 import dataclasses as dc
 import math
 
 import numpy as np
-from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from youbot_drake import ticks
+from youbot_drake.station.sensors.noise import NoiseStream, stream_state
 
 
 @dc.dataclass
@@ -50,9 +50,10 @@ class BeaconRangeSensor(LeafSystem):
         self._settings = settings
         n = len(self._beacons)
         self._position = self.DeclareVectorInputPort("base_position", 3)
-        self._rng = self.DeclareAbstractState(AbstractValue.Make(np.random.default_rng(seed)))
+        self._noise = NoiseStream()
+        self._rng = self.DeclareDiscreteState(stream_state(seed))
         self._ranges = self.DeclareDiscreteState(BasicVector(np.full(n, np.nan)))
-        self.DeclarePeriodicUnrestrictedUpdateEvent(settings.period_s, ticks.SENSORS_S, self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(settings.period_s, ticks.SENSORS_S, self._update)
         self.DeclareVectorOutputPort(
             "ranges", n, self._calc_ranges, prerequisites_of_calc={self.discrete_state_ticket(self._ranges)}
         )
@@ -61,11 +62,12 @@ class BeaconRangeSensor(LeafSystem):
             prerequisites_of_calc={self.nothing_ticket()},
         )
 
-    def _update(self, context, state):
-        rng = state.get_mutable_abstract_state(self._rng).get_value()
+    def _update(self, context, discrete_state):
+        rng = self._noise.load(context.get_discrete_state(self._rng).value())
         noise = rng.normal(0.0, self._settings.noise_std_m, len(self._beacons))
+        discrete_state.get_mutable_vector(self._rng).SetFromVector(self._noise.store())
         ranges = beacon_ranges(self._position.Eval(context), self._beacons, noise, self._settings.max_range_m)
-        state.get_mutable_discrete_state(self._ranges).SetFromVector(ranges)
+        discrete_state.get_mutable_vector(self._ranges).SetFromVector(ranges)
 
     def _calc_ranges(self, context, output):
         output.SetFromVector(context.get_discrete_state(self._ranges).value())

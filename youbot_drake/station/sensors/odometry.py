@@ -10,11 +10,11 @@ where that is in the house.
 import dataclasses as dc
 
 import numpy as np
-from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from youbot_drake import ticks
 from youbot_drake.station.driver import BaseLimits, body_twist
+from youbot_drake.station.sensors.noise import NoiseStream, stream_state
 
 
 @dc.dataclass
@@ -65,11 +65,12 @@ class WheelOdometry(LeafSystem):
         self._settings = settings
         self._limits = limits
         self._true = self.DeclareVectorInputPort("wheel_angles", 4)
-        self._rng = self.DeclareAbstractState(AbstractValue.Make(np.random.default_rng(seed)))
+        self._noise = NoiseStream()  # the slip's stream, in discrete state (noise.py)
+        self._rng = self.DeclareDiscreteState(stream_state(seed))
         # [last true wheel angles (4), measured wheel angles (4), pose (3)]
         self._state = self.DeclareDiscreteState(BasicVector(np.zeros(11)))
-        self.DeclareInitializationUnrestrictedUpdateEvent(self._start)
-        self.DeclarePeriodicUnrestrictedUpdateEvent(settings.period_s, ticks.SENSORS_S, self._update)
+        self.DeclareInitializationDiscreteUpdateEvent(self._start)
+        self.DeclarePeriodicDiscreteUpdateEvent(settings.period_s, ticks.SENSORS_S, self._update)
         ticket = {self.discrete_state_ticket(self._state)}
         self.DeclareVectorOutputPort(
             "wheel_angles", 4, lambda c, out: out.SetFromVector(self._read(c)[4:8]), prerequisites_of_calc=ticket
@@ -81,19 +82,20 @@ class WheelOdometry(LeafSystem):
     def _read(self, context):
         return context.get_discrete_state(self._state).value()
 
-    def _start(self, context, state):
+    def _start(self, context, discrete_state):
         """The wheels' angles when the simulation starts count as zero travel."""
         x = np.zeros(11)
         x[0:4] = self._true.Eval(context)
-        state.get_mutable_discrete_state(self._state).SetFromVector(x)
+        discrete_state.get_mutable_vector(self._state).SetFromVector(x)
 
-    def _update(self, context, state):
+    def _update(self, context, discrete_state):
         true_now = self._true.Eval(context)
         x = self._read(context).copy()
         travel = true_now - x[0:4]
-        rng = state.get_mutable_abstract_state(self._rng).get_value()
+        rng = self._noise.load(context.get_discrete_state(self._rng).value())
         measured = travel + rng.normal(0.0, 1.0, 4) * self._settings.slip_fraction * np.abs(travel)
+        discrete_state.get_mutable_vector(self._rng).SetFromVector(self._noise.store())
         x[0:4] = true_now
         x[4:8] += measured
         x[8:11] = integrate_wheels(x[8:11], measured, self._limits)
-        state.get_mutable_discrete_state(self._state).SetFromVector(x)
+        discrete_state.get_mutable_vector(self._state).SetFromVector(x)
