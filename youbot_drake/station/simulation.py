@@ -19,8 +19,6 @@ import dataclasses as dc
 import numpy as np
 from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, Role
 from pydrake.systems.analysis import Simulator
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 
 from youbot_drake import youbot_model as ym
 
@@ -86,14 +84,22 @@ class ObjectSleep:
     def islands(self, where: np.ndarray) -> list[np.ndarray]:
         """The objects (indices) in groups whose bounding spheres are within island_gap_m."""
         gap = np.linalg.norm(where[:, None] - where[None], axis=2) - self._radius[:, None] - self._radius[None]
-        _, label = connected_components(csr_matrix(gap < self._settings.island_gap_m), directed=False)
-        return [np.flatnonzero(label == k) for k in range(label.max() + 1)]
+        # Who reaches whom through touching neighbours: square the adjacency until it settles.
+        reach = (gap < self._settings.island_gap_m) | np.eye(len(where), dtype=bool)
+        for _ in range(len(where)):
+            wider = (reach.astype(np.int32) @ reach.astype(np.int32)) > 0
+            if np.array_equal(wider, reach):
+                break
+            reach = wider
+        label = reach.argmax(axis=1)  # each object's island by its first member
+        return [np.flatnonzero(label == k) for k in np.unique(label)]
 
     def update(self, plant_context, scene_graph_context) -> None:
         plant, s = self._plant, self._settings
         t = plant_context.get_time()
-        robot = np.array([plant.EvalBodyPoseInWorld(plant_context, b).translation() for b in self._robot])
-        where = np.array([plant.EvalBodyPoseInWorld(plant_context, b).translation() for b in self._objects])
+        poses = plant.get_body_poses_output_port().Eval(plant_context)
+        robot = np.array([poses[int(b.index())].translation() for b in self._robot])
+        where = np.array([poses[int(b.index())].translation() for b in self._objects])
         locked = np.array(self.asleep(plant_context))
         moving = np.zeros(len(self._objects), dtype=bool)
         for i, body in enumerate(self._objects):
@@ -111,6 +117,8 @@ class ObjectSleep:
         if moving.any():
             gap = np.linalg.norm(where[:, None] - where[moving][None], axis=2)
             mover_near = np.min(gap, axis=1) < s.neighbour_distance_m
+        if locked.all() and not (robot_near | mover_near).any():
+            return  # all asleep, nothing near: most of a run
         for island in self.islands(where):
             if (robot_near[island] | mover_near[island]).any():
                 for i in island[locked[island]]:
