@@ -1,6 +1,7 @@
 """The occupancy grid: scans against known walls, clamps, the costmap, ROS map files."""
 
 import copy
+import pickle
 import math
 
 import numpy as np
@@ -243,14 +244,34 @@ def test_bad_settings_are_refused_with_the_field_named():
         OccupancyGrid(GridSettings(free_logodds=0.3))
 
 
-def test_a_copy_is_independent_and_leaves_the_scratch_behind():
+def test_a_copy_is_independent_and_shares_the_cells_until_one_writes():
     # Drake clones abstract state with deepcopy at every update: a copy must be cheap and whole.
-    grid = small_grid()
+    grid = OccupancyGrid(GridSettings(resolution_m=RES, size_m=8.0, track_hits=True))
     scan = wall_scan()
     grid.update_scan(*scan, 5.0)
+    before = grid.logodds.copy()
     twin = copy.deepcopy(grid)
-    assert twin._scratch is None and twin.logodds is not grid.logodds
-    for g in (grid, twin):
-        g.update_scan(*scan, 5.0)
+    assert twin._logodds is grid._logodds  # nothing copied yet
+    np.testing.assert_array_equal(twin.occupied(), grid.occupied())
+    twin.update_scan(*scan, 5.0)  # the twin writes: its own cells now
+    np.testing.assert_array_equal(grid.logodds, before)
+    assert not np.array_equal(twin.logodds, before)
+    grid.update_scan(*scan, 5.0)
     np.testing.assert_array_equal(twin.logodds, grid.logodds)
-    assert not twin._touched.any()
+    np.testing.assert_array_equal(twin.hit_points(), grid.hit_points())
+    # Written from outside, through `logodds`: the other keeps its cells.
+    third = copy.deepcopy(grid)
+    third.logodds[:] = 0.0
+    assert grid.occupied().any() and not third.occupied().any()
+    third.clear_disc((0.0, 0.0), 0.3)
+    assert np.array_equal(grid.logodds, twin.logodds)
+    assert not grid._touched.any()
+
+
+def test_a_pickled_grid_comes_back_whole():
+    grid = small_grid()
+    grid.update_scan(*wall_scan(), 5.0)
+    back = pickle.loads(pickle.dumps(copy.deepcopy(grid)))
+    np.testing.assert_array_equal(back.logodds, grid.logodds)
+    back.update_scan(*wall_scan(), 5.0)
+    assert not np.array_equal(back.logodds, grid.logodds)

@@ -95,31 +95,60 @@ class OccupancyGrid:
         self.center_xy = (float(center_xy[0]), float(center_xy[1]))
         half = settings.size_m / 2
         self.lower_left_xy = (self.center_xy[0] - half, self.center_xy[1] - half)
-        self.logodds = np.zeros((n, n), dtype=np.float32)
+        self._logodds = np.zeros((n, n), dtype=np.float32)
         # Where in each cell the hits fell (their sum, m, and count): a wall's face lies
         # anywhere in its cell, and a cell's centre would misplace it by up to half a cell.
         cells = n * n if settings.track_hits else 0
-        self.hit_sum_xy = np.zeros((cells, 2), dtype=np.float32)
-        self.hit_count = np.zeros(cells, dtype=np.float32)
+        self._hit_sum_xy = np.zeros((cells, 2), dtype=np.float32)
+        self._hit_count = np.zeros(cells, dtype=np.float32)
+        # Whether the arrays above are shared with a copy (see __deepcopy__).
+        self._shared = False
         # Scratch for update_scan: duplicate removal (all False between calls; one dummy cell
         # past the end), and the ray samples' work arrays.
         self._touched = np.zeros(n * n + 1, dtype=bool)
         self._scratch = None
 
-    # Copies (Drake clones abstract state with deepcopy every update) leave the scratch behind.
+    # Drake deep-copies abstract state twice at every unrestricted update, and the mapper's
+    # update writes one of the copies: so a copy shares the cells with its original until one
+    # of them writes (copy on write), and shares the scratch, which holds nothing between
+    # calls. Measured: two whole copies, 93 us a tick, against one array copy.
+    def __deepcopy__(self, memo):
+        twin = object.__new__(type(self))
+        twin.__dict__.update(self.__dict__)
+        twin.settings = dc.replace(self.settings)
+        self._shared = twin._shared = True
+        return twin
+
+    # A pickle (a file, another process) holds the cells, not the scratch.
     def __getstate__(self):
         state = self.__dict__.copy()
         del state["_touched"], state["_scratch"]
+        state["_shared"] = False
         return state
 
     def __setstate__(self, state):
         self.__dict__.update(state)
-        self._touched = np.zeros(self.logodds.size + 1, dtype=bool)
+        self._touched = np.zeros(self._logodds.size + 1, dtype=bool)
         self._scratch = None
+
+    def _own(self) -> None:
+        """Before a write: a private copy of the cells if a copy shares them."""
+        if self._shared:
+            self._logodds = self._logodds.copy()
+            self._hit_sum_xy = self._hit_sum_xy.copy()
+            self._hit_count = self._hit_count.copy()
+            self._shared = False
+
+    @property
+    def logodds(self) -> np.ndarray:
+        """The cells' log-odds, (rows, cols) float32, this grid's own (writable: a write changes
+        the grid, and no copy of it)."""
+        self._own()
+        return self._logodds
 
     @property
     def shape(self) -> tuple[int, int]:
-        return self.logodds.shape
+        return self._logodds.shape
 
     @property
     def resolution_m(self) -> float:
@@ -165,6 +194,7 @@ class OccupancyGrid:
         ranges = np.asarray(ranges, dtype=float)
         if angles.size == 0:
             return
+        self._own()
         res = self.settings.resolution_m
         n_rows, n_cols = self.shape
         with np.errstate(invalid="ignore"):
@@ -206,8 +236,8 @@ class OccupancyGrid:
         ended = np.unique(ends)
         if self.settings.track_hits:
             points = np.column_stack([hu[inside], hv[inside]]) * res + self.lower_left_xy
-            np.add.at(self.hit_sum_xy, ends, points)
-            np.add.at(self.hit_count, ends, 1.0)
+            np.add.at(self._hit_sum_xy, ends, points)
+            np.add.at(self._hit_count, ends, 1.0)
 
         touched = self._touched
         touched[crossed] = True
@@ -216,7 +246,7 @@ class OccupancyGrid:
         freed = np.flatnonzero(touched)
         touched[freed] = False
         s = self.settings
-        cells = self.logodds.reshape(-1)
+        cells = self._logodds.reshape(-1)
         cells[freed] = np.clip(cells[freed] + s.free_logodds, s.min_logodds, s.max_logodds)
         cells[ended] = np.clip(cells[ended] + s.hit_logodds, s.min_logodds, s.max_logodds)
 
@@ -233,8 +263,8 @@ class OccupancyGrid:
         centres = self.cell_to_world(np.stack(np.indices(self.shape), axis=-1)).reshape(-1, 2)
         if not self.settings.track_hits:
             return centres.reshape(*self.shape, 2)
-        count = self.hit_count[:, None]
-        mean = np.where(count > 0, self.hit_sum_xy / np.maximum(count, 1.0), centres)
+        count = self._hit_count[:, None]
+        mean = np.where(count > 0, self._hit_sum_xy / np.maximum(count, 1.0), centres)
         return mean.reshape(*self.shape, 2)
 
     def clear_disc(self, center_xy, radius_m: float) -> None:
@@ -257,14 +287,14 @@ class OccupancyGrid:
     # --- reading the map ---
 
     def occupied(self) -> np.ndarray:
-        return self.logodds > self.settings.occupied_above_logodds
+        return self._logodds > self.settings.occupied_above_logodds
 
     def free(self) -> np.ndarray:
-        return self.logodds < self.settings.free_below_logodds
+        return self._logodds < self.settings.free_below_logodds
 
     def unknown(self) -> np.ndarray:
         s = self.settings
-        return (self.logodds >= s.free_below_logodds) & (self.logodds <= s.occupied_above_logodds)
+        return (self._logodds >= s.free_below_logodds) & (self._logodds <= s.occupied_above_logodds)
 
     def costmap(self, robot_radius_m: float, soft_cost_weight: float = SOFT_COST_WEIGHT,
                 soft_cost_decay_m: float = SOFT_COST_DECAY_M) -> np.ndarray:
