@@ -32,6 +32,8 @@ SOFT_COST_CUTOFF_DECAYS = 6.0
 
 # Rays are sampled at this step, in cells (the brief: at most half a cell).
 RAY_STEP_CELLS = 0.5
+# A scan's rays are sampled in this many groups of similar length (see update_scan).
+RAY_GROUPS = 4
 
 # ROS map_server's trinary pixel values, as map_saver writes them.
 PGM_OCCUPIED, PGM_FREE, PGM_UNKNOWN = 0, 254, 205
@@ -207,27 +209,34 @@ class OccupancyGrid:
         t_in, t_out = _slab(u0, du, n_cols, v0, dv, n_rows)
         t_end = np.minimum(reach, t_out)
 
-        # Every ray sampled at the same steps t; samples past a ray's end (or outside the grid)
-        # point at a dummy cell past the grid's last one. Buffers are reused: allocating these
-        # arrays afresh costs more than the arithmetic.
-        m = max(int(math.ceil(max(float(t_end.max()), 0.0) / RAY_STEP_CELLS)), 1)
-        t = np.arange(m, dtype=np.float32) * np.float32(RAY_STEP_CELLS)
-        u, v, beyond, cu, cv = self._buffers(angles.size, m)
-        np.multiply(du.astype(np.float32)[:, None], t, out=u)
-        np.add(u, np.float32(u0), out=u)
-        np.multiply(dv.astype(np.float32)[:, None], t, out=v)
-        np.add(v, np.float32(v0), out=v)
-        np.copyto(cu, u, casting="unsafe")
-        np.copyto(cv, v, casting="unsafe")
-        np.clip(cu, 0, n_cols - 1, out=cu)  # rounding at the grid's edge
-        np.clip(cv, 0, n_rows - 1, out=cv)
-        np.multiply(cv, n_cols, out=cv)
-        np.add(cv, cu, out=cv)
-        np.greater_equal(t, t_end.astype(np.float32)[:, None], out=beyond)
-        if np.any(t_in > 0):  # the sensor is outside the grid
-            beyond |= t < t_in.astype(np.float32)[:, None]
-        np.putmask(cv, beyond, n_rows * n_cols)
-        crossed = cv.reshape(-1)
+        # The rays in groups of similar length (RAY_GROUPS, by their order of length), each
+        # group's rays sampled at the same steps t up to its longest ray's end: most samples
+        # then lie on a ray, and the arithmetic stays whole arrays. Samples past a ray's end (or
+        # outside the grid) point at a dummy cell past the grid's last one. Buffers are reused:
+        # allocating these arrays afresh costs more than the arithmetic.
+        touched = self._touched
+        outside = bool(np.any(t_in > 0))  # the sensor is outside the grid
+        du32, dv32 = du.astype(np.float32), dv.astype(np.float32)
+        t_end32, t_in32 = t_end.astype(np.float32), t_in.astype(np.float32)
+        for rays in np.array_split(np.argsort(t_end, kind="stable"), min(RAY_GROUPS, angles.size)):
+            m = max(int(math.ceil(max(float(t_end[rays[-1]]), 0.0) / RAY_STEP_CELLS)), 1)
+            t = np.arange(m, dtype=np.float32) * np.float32(RAY_STEP_CELLS)
+            u, v, beyond, cu, cv = self._buffers(rays.size, m)
+            np.multiply(du32[rays, None], t, out=u)
+            np.add(u, np.float32(u0), out=u)
+            np.multiply(dv32[rays, None], t, out=v)
+            np.add(v, np.float32(v0), out=v)
+            np.copyto(cu, u, casting="unsafe")
+            np.copyto(cv, v, casting="unsafe")
+            np.clip(cu, 0, n_cols - 1, out=cu)  # rounding at the grid's edge
+            np.clip(cv, 0, n_rows - 1, out=cv)
+            np.multiply(cv, n_cols, out=cv)
+            np.add(cv, cu, out=cv)
+            np.greater_equal(t, t_end32[rays, None], out=beyond)
+            if outside:
+                beyond |= t < t_in32[rays, None]
+            np.putmask(cv, beyond, n_rows * n_cols)
+            touched[cv.reshape(-1)] = True
 
         hu = u0 + du[hit] * reach[hit]
         hv = v0 + dv[hit] * reach[hit]
@@ -239,8 +248,6 @@ class OccupancyGrid:
             np.add.at(self._hit_sum_xy, ends, points)
             np.add.at(self._hit_count, ends, 1.0)
 
-        touched = self._touched
-        touched[crossed] = True
         touched[-1] = False  # the dummy cell
         touched[ended] = False
         freed = np.flatnonzero(touched)
