@@ -27,7 +27,8 @@ from youbot_drake import ticks
 from youbot_drake.autonomy.estimation.beacons import BeaconPoseEstimator
 from youbot_drake.autonomy.estimation.particle_filter import ParticleFilter, ParticleFilterSettings, relative_pose
 from youbot_drake.station.sensors.beacons import beacon_ranges
-from youbot_drake.station.sensors.odometry import compose_planar, twist_displacement
+from youbot_drake.planar import compose
+from youbot_drake.station.sensors.odometry import twist_displacement
 
 BEACONS = np.array([[0.0, -7.3, 0.05], [7.3, 0.0, 0.05], [-7.3, 5.0, 0.05]])  # house_2022
 BASE_Z = 0.096
@@ -44,8 +45,8 @@ def readings(steps: int, max_range_m: float, seed: int = 0):
     true, odometry = [np.array(START)], [np.zeros(3)]
     for _ in range(steps):
         step = twist_displacement(TWIST, PERIOD_S)
-        true.append(compose_planar(true[-1], step))
-        odometry.append(compose_planar(odometry[-1], step * (1 + 0.02 * rng.standard_normal(3))))
+        true.append(compose(true[-1], step))
+        odometry.append(compose(odometry[-1], step * (1 + 0.02 * rng.standard_normal(3))))
     true = np.array(true)
     ranges = np.array([beacon_ranges([x, y, BASE_Z], BEACONS, rng.normal(0, 0.01, 3), max_range_m) for x, y, _ in true])
     compass = (true[:, 2] + np.pi) % (2 * np.pi) - np.pi

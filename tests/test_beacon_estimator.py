@@ -10,7 +10,7 @@ from youbot_drake.autonomy.estimation.beacons import BeaconPoseEstimator
 from youbot_drake.autonomy.estimation.particle_filter import ParticleFilterSettings
 from youbot_drake.autonomy.estimation.trilateration import trilaterate
 from youbot_drake.station.sensors.beacons import beacon_ranges
-from youbot_drake.station.sensors.odometry import compose_planar
+from youbot_drake.planar import compose
 
 BEACONS = np.array([[0.0, -7.3, 0.05], [7.3, 0.0, 0.05], [-7.3, 5.0, 0.05]])  # house_2022
 BASE_Z = 0.096
@@ -48,8 +48,8 @@ class Bench:
 
     def step(self, body_displacement=(0.0, 0.0, 0.0)):
         """The robot moves (odometry exact), the sensors read, the estimator ticks once."""
-        self.true = compose_planar(self.true, body_displacement)
-        self.odometry = compose_planar(self.odometry, body_displacement)
+        self.true = compose(self.true, body_displacement)
+        self.odometry = compose(self.odometry, body_displacement)
         self.read()
         self.k += 1
         self.simulator.AdvanceTo(self.k * PERIOD + ticks.ESTIMATOR_S + 1e-4)

@@ -13,7 +13,8 @@ from youbot_drake.autonomy.estimation.particle_filter import (
 )
 from youbot_drake.autonomy.estimation.trilateration import predicted_ranges, trilaterate
 from youbot_drake.station.sensors.beacons import beacon_ranges
-from youbot_drake.station.sensors.odometry import compose_planar, integrate_wheels, twist_displacement
+from youbot_drake.planar import compose
+from youbot_drake.station.sensors.odometry import integrate_wheels, twist_displacement
 
 BEACONS = np.array([[0.0, -7.3, 0.05], [7.3, 0.0, 0.05], [-7.3, 5.0, 0.05]])  # house_2022
 BASE_Z = 0.096
@@ -45,7 +46,7 @@ def synthetic_drive(segments, start, max_range_m=math.inf, seed=0, slip_fraction
     true, odometry = [np.array(start, dtype=float)], [np.zeros(3)]
     for twist, seconds in segments:
         for _ in range(round(seconds / DT)):
-            true.append(compose_planar(true[-1], twist_displacement(twist, DT)))
+            true.append(compose(true[-1], twist_displacement(twist, DT)))
             travel = wheel_speeds(twist) * DT
             slip = rng.standard_normal(4) * slip_fraction * np.abs(travel)
             odometry.append(integrate_wheels(odometry[-1], travel + slip))
@@ -96,12 +97,12 @@ def west_drive():
 # --- helpers ---------------------------------------------------------------------------------
 
 
-def test_relative_pose_undoes_compose_planar():
+def test_relative_pose_undoes_compose():
     rng = np.random.default_rng(0)
     for _ in range(50):
         previous = rng.uniform([-5, -5, -10], [5, 5, 10])  # odometry's yaw is not wrapped
         delta = rng.uniform([-0.1, -0.1, -0.3], [0.1, 0.1, 0.3])
-        current = compose_planar(previous, delta)
+        current = compose(previous, delta)
         np.testing.assert_allclose(relative_pose(previous, current), delta, atol=1e-12)
     # Across the +-pi seam the increment is the short way round.
     np.testing.assert_allclose(relative_pose([0, 0, math.pi - 0.01], [0, 0, -math.pi + 0.01])[2], 0.02, atol=1e-12)
@@ -337,7 +338,7 @@ def test_wheel_slip_the_compass_shows_widens_the_motion_noise():
         pose, odo = true.copy(), odometry.copy()
         errors = []
         for _ in range(60):
-            odo_next = compose_planar(odo, (0.0, 0.0, 0.025))
+            odo_next = compose(odo, (0.0, 0.0, 0.025))
             pose = np.array([*(pose[:2] + 0.0032 * outward), pose[2] + 0.013])
             ranges = np.array([np.hypot(*(pose[:2] - beacon[0, :2])) + rng.normal(0.0, 0.01)])
             ranges = np.hypot(ranges, BASE_Z - beacon[0, 2])

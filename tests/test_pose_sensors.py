@@ -9,7 +9,8 @@ from pydrake.systems.analysis import Simulator
 from youbot_drake.station.driver import wheel_speeds
 from youbot_drake.station.scenario import ScenarioError, parse_scenario
 from youbot_drake.station.sensors.beacons import BeaconRangeSensor, BeaconSettings
-from youbot_drake.station.sensors.odometry import OdometrySettings, WheelOdometry, compose_planar
+from youbot_drake.planar import compose
+from youbot_drake.station.sensors.odometry import OdometrySettings, WheelOdometry
 from youbot_drake.station.station import make_station
 
 BEACONS = [[0.0, -7.3, 0.05], [7.3, 0.0, 0.05], [-7.3, 5.0, 0.05]]
@@ -72,7 +73,7 @@ def odometry_drift(slip_fraction, seed, steps=200, twist=(0.5, 0.0, 0.0), period
     for k in range(1, steps + 1):
         port.FixValue(context, speeds * k * period)
         simulator.AdvanceTo(k * period)
-        truth = compose_planar(truth, np.array(twist) * period) if twist[2] == 0 else truth
+        truth = compose(truth, np.array(twist) * period) if twist[2] == 0 else truth
     return odometry.GetOutputPort("pose").Eval(context) - truth
 
 
@@ -118,7 +119,7 @@ def test_gps_compass_and_ideal_odometry_follow_the_true_motion_over_10_m(open_fl
             assert read("compass.yaw")[0] == pytest.approx(math.remainder(pose[2], 2 * math.pi), abs=1e-12)
     assert travelled > 10.0
     true_pose = read("ground_truth.youbot_pose")
-    odometry_pose = compose_planar(start, read("odometry.pose"))
+    odometry_pose = compose(start, read("odometry.pose"))
     assert np.linalg.norm(odometry_pose[:2] - true_pose[:2]) < 1e-3, (odometry_pose, true_pose)
     assert abs(odometry_pose[2] - true_pose[2]) < 1e-3
 

@@ -64,7 +64,7 @@ from youbot_drake.autonomy.estimation.trilateration import (
     circle_intersections, horizontal_ranges, predicted_ranges, trilaterate,
 )
 from youbot_drake.youbot_model import BASE_HEIGHT_M
-from youbot_drake.planar import wrap_angle  # noqa: F401  (also this module's API)
+from youbot_drake.planar import relative, wrap_angle  # wrap_angle: also this module's API
 
 
 @dc.dataclass
@@ -125,12 +125,10 @@ class ParticleFilterSettings:
 
 def relative_pose(previous, current) -> np.ndarray:
     """The increment (dx, dy, dyaw) from pose previous to pose current, in previous' frame:
-    compose_planar(previous, relative_pose(previous, current)) == current (yaw wrapped)."""
-    x0, y0, yaw0 = previous
-    x1, y1, yaw1 = current
-    c, s = math.cos(yaw0), math.sin(yaw0)
-    dx, dy = x1 - x0, y1 - y0
-    return np.array([c * dx + s * dy, -s * dx + c * dy, float(wrap_angle(yaw1 - yaw0))])
+    planar.compose(previous, relative_pose(previous, current)) == current (yaw wrapped)."""
+    increment = relative(previous, current)
+    increment[2] = wrap_angle(increment[2])
+    return increment
 
 
 def search_box(beacons_xyz, house_size_m: float = 15.0) -> tuple[np.ndarray, np.ndarray]:

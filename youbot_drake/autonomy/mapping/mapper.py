@@ -9,7 +9,7 @@ from pydrake.systems.framework import LeafSystem
 
 from youbot_drake import ticks
 from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
-from youbot_drake.planar import position_std
+from youbot_drake.planar import compose, position_std
 from youbot_drake.youbot_model import HOKUYO_OFFSET_XY
 
 
@@ -26,10 +26,7 @@ class MapperSettings:
 
 def sensor_pose(base_pose) -> np.ndarray:
     """The lidar's pose in the map from the base's (x, y, yaw)."""
-    x, y, yaw = base_pose
-    dx, dy = HOKUYO_OFFSET_XY
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([x + c * dx - s * dy, y + s * dx + c * dy, yaw])
+    return compose(base_pose, (*HOKUYO_OFFSET_XY, 0.0))
 
 
 class Mapper(LeafSystem):

@@ -13,6 +13,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from youbot_drake import ticks
+from youbot_drake.planar import compose
 from youbot_drake.station.driver import BaseLimits, body_twist
 from youbot_drake.station.sensors.noise import NoiseStream, stream_state
 
@@ -32,14 +33,6 @@ class OdometrySettings:
         return out
 
 
-def compose_planar(pose, displacement) -> np.ndarray:
-    """pose (x, y, yaw) followed by a displacement (dx, dy, dyaw) in pose's own frame."""
-    x, y, yaw = pose
-    dx, dy, dyaw = displacement
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([x + c * dx - s * dy, y + s * dx + c * dy, yaw + dyaw])
-
-
 def twist_displacement(twist, dt: float) -> np.ndarray:
     """Where a body twist held for dt takes the body, in its starting frame (exact arc)."""
     vx, vy, wz = twist
@@ -53,7 +46,7 @@ def twist_displacement(twist, dt: float) -> np.ndarray:
 
 def integrate_wheels(pose, wheel_travel_rad, limits: BaseLimits = BaseLimits()) -> np.ndarray:
     """The pose after the wheels turned by wheel_travel_rad (fl, fr, rl, rr) at constant speed."""
-    return compose_planar(pose, twist_displacement(body_twist(wheel_travel_rad, limits), 1.0))
+    return compose(pose, twist_displacement(body_twist(wheel_travel_rad, limits), 1.0))
 
 
 class WheelOdometry(LeafSystem):
