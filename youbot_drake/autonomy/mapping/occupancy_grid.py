@@ -1,5 +1,5 @@
-"""The robot's occupancy grid: log-odds cells from lidar scans, the planner's costmap, and the
-ROS map_server file format.
+"""The robot's occupancy grid: log-odds cells from lidar scans. Its costmap is costmap.py's,
+its files ros_map.py's (the grid's methods `costmap`, `to_ros_map` and `from_ros_map` call them).
 
 Conventions (the same as evaluation/true_map.py): the grid is a square of size_m centred at
 center_xy; `logodds` is a float32 array indexed [row = y, col = x]; cell (r, c) covers
@@ -17,26 +17,16 @@ removes duplicates faster than np.unique). About 0.75 ms for the course's 512 ra
 
 import dataclasses as dc
 import math
-import re
-from pathlib import Path
 
 import numpy as np
-import yaml
-from scipy import ndimage
 
-# The costmap's soft cost near obstacles (see OccupancyGrid.costmap).
-SOFT_COST_WEIGHT = 2.0
-SOFT_COST_DECAY_M = 0.25
-# Beyond this many decay lengths of clearance the soft cost is 0 (it would be below 0.25 % of it).
-SOFT_COST_CUTOFF_DECAYS = 6.0
+from youbot_drake.autonomy.mapping import costmap as _costmap
+from youbot_drake.autonomy.mapping.costmap import SOFT_COST_DECAY_M, SOFT_COST_WEIGHT  # noqa: F401 (API)
 
 # Rays are sampled at this step, in cells (the brief: at most half a cell).
 RAY_STEP_CELLS = 0.5
 # A scan's rays are sampled in this many groups of similar length (see update_scan).
 RAY_GROUPS = 4
-
-# ROS map_server's trinary pixel values, as map_saver writes them.
-PGM_OCCUPIED, PGM_FREE, PGM_UNKNOWN = 0, 254, 205
 
 
 @dc.dataclass
@@ -305,106 +295,21 @@ class OccupancyGrid:
 
     def costmap(self, robot_radius_m: float, soft_cost_weight: float = SOFT_COST_WEIGHT,
                 soft_cost_decay_m: float = SOFT_COST_DECAY_M) -> np.ndarray:
-        """The cost of driving a unit distance through each cell, for a round holonomic robot.
+        """The planner's cost of each cell for a round robot: costmap.costmap(self, ...)."""
+        return _costmap.costmap(self, robot_radius_m, soft_cost_weight, soft_cost_decay_m)
 
-        - np.inf (impassable; skimage's MCP skips such cells) where the robot's disc would touch
-          an occupied cell: the distance from the cell's centre to the nearest occupied cell's
-          centre is below robot_radius_m + resolution / 2 (the wall's surface may lie anywhere
-          in its cell, up to half a cell nearer than its centre);
-        - np.inf on every cell that is not known free: unknown cells (never seen, or seen both
-          ways) are not driven through, nor inflated. Frontier cells are free cells next to
-          unknown ones, so an exploration goal there stays reachable, and a path reaches the
-          unknown only at its end;
-        - elsewhere 1 + soft_cost_weight * exp(-clearance / soft_cost_decay_m), clearance being
-          how far the robot's disc is from the nearest occupied cell: 1 + weight at the edge of
-          the impassable band, close to 1 a metre from any wall, so paths keep off walls where
-          there is room; exactly 1 beyond SOFT_COST_CUTOFF_DECAYS decay lengths.
-        float64, the grid's shape. The distance transform runs on the known free cells' bounding
-        box, padded by the reach of the inflation and the soft cost (the result is the same as
-        over the whole grid), so its time follows the explored area, not the grid's size.
-        """
-        res = self.settings.resolution_m
-        free = self.free()
-        cost = np.full(self.shape, np.inf)
-        rows, cols = np.flatnonzero(free.any(axis=1)), np.flatnonzero(free.any(axis=0))
-        if rows.size == 0:
-            return cost
-        inflation_m = robot_radius_m + res / 2
-        cutoff_m = SOFT_COST_CUTOFF_DECAYS * soft_cost_decay_m
-        pad = int(math.ceil((inflation_m + cutoff_m) / res)) + 1
-        window = (slice(max(rows[0] - pad, 0), rows[-1] + pad + 1), slice(max(cols[0] - pad, 0), cols[-1] + pad + 1))
-        occupied = self.occupied()[window]
-        if occupied.any():
-            clearance = ndimage.distance_transform_edt(~occupied, sampling=res) - inflation_m
-        else:
-            clearance = np.full(occupied.shape, np.inf)
-        near = clearance <= cutoff_m
-        local = np.ones(occupied.shape)
-        local[near] += soft_cost_weight * np.exp(-np.maximum(clearance[near], 0.0) / soft_cost_decay_m)
-        local[(clearance < 0) | ~free[window]] = np.inf
-        cost[window] = local
-        return cost
+    def to_ros_map(self, path_stem):
+        """Writes path_stem.pgm and path_stem.yaml; returns both paths (ros_map.to_ros_map)."""
+        from youbot_drake.autonomy.mapping import ros_map
 
-    # --- ROS map_server files ---
-
-    def to_ros_map(self, path_stem) -> tuple[Path, Path]:
-        """Writes path_stem.pgm and path_stem.yaml (map_server's trinary format); returns both paths.
-
-        Occupied 0, free 254, unknown 205; the image's top row is the grid's highest y; origin is
-        the lower-left corner of the lower-left cell, yaw 0.
-        """
-        stem = Path(path_stem)
-        stem.parent.mkdir(parents=True, exist_ok=True)
-        pgm, yml = stem.with_name(stem.name + ".pgm"), stem.with_name(stem.name + ".yaml")
-        image = np.full(self.shape, PGM_UNKNOWN, dtype=np.uint8)
-        image[self.free()] = PGM_FREE
-        image[self.occupied()] = PGM_OCCUPIED
-        n_rows, n_cols = self.shape
-        header = f"P5\n# youbot-drake occupancy grid\n{n_cols} {n_rows}\n255\n".encode()
-        pgm.write_bytes(header + np.flipud(image).tobytes())
-        yml.write_text(
-            f"image: {pgm.name}\n"
-            f"resolution: {self.settings.resolution_m!r}\n"
-            f"origin: [{self.lower_left_xy[0]!r}, {self.lower_left_xy[1]!r}, 0.0]\n"
-            "negate: 0\n"
-            "occupied_thresh: 0.65\n"
-            "free_thresh: 0.196\n"
-            "mode: trinary\n"
-        )
-        return pgm, yml
+        return ros_map.to_ros_map(self, path_stem)
 
     @classmethod
     def from_ros_map(cls, path_stem, settings: GridSettings | None = None) -> "OccupancyGrid":
-        """Reads path_stem.yaml and its image (a square trinary map with yaw 0).
+        """Reads path_stem.yaml and its image (ros_map.from_ros_map); ValueError names a bad file."""
+        from youbot_drake.autonomy.mapping import ros_map
 
-        The grid takes the file's resolution and size and the rest of settings (defaults if
-        None); occupied cells get max_logodds, free cells min_logodds, unknown ones the middle of
-        the unknown band. A missing or malformed file raises ValueError naming the file.
-        """
-        stem = Path(path_stem)
-        yml = stem.with_name(stem.name + ".yaml")
-        meta = _read_map_yaml(yml)
-        image_path = Path(meta["image"])
-        if not image_path.is_absolute():
-            image_path = yml.parent / image_path
-        pixels = _read_pgm(image_path)
-        n_rows, n_cols = pixels.shape
-        if n_rows != n_cols:
-            raise ValueError(f"{image_path}: expected a square map, got {n_cols} x {n_rows} pixels")
-        occupancy = (255.0 - pixels) / 255.0
-        if meta["negate"]:
-            occupancy = 1.0 - occupancy
-        res = meta["resolution"]
-        base = settings or GridSettings()
-        grid_settings = dc.replace(base, resolution_m=res, size_m=n_cols * res)
-        origin = meta["origin"]
-        grid = cls(grid_settings, (origin[0] + n_cols * res / 2, origin[1] + n_rows * res / 2))
-        s = grid.settings
-        values = np.full(pixels.shape, (s.free_below_logodds + s.occupied_above_logodds) / 2, np.float32)
-        values[occupancy > meta["occupied_thresh"]] = s.max_logodds
-        values[occupancy < meta["free_thresh"]] = s.min_logodds
-        grid.logodds[:] = np.flipud(values)
-        return grid
+        return ros_map.from_ros_map(path_stem, settings)
 
 
 def _slab(u0: float, du: np.ndarray, n_cols: int, v0: float, dv: np.ndarray, n_rows: int):
@@ -421,80 +326,3 @@ def _slab(u0: float, du: np.ndarray, n_cols: int, v0: float, dv: np.ndarray, n_r
         t_in = np.maximum(t_in, lo)
         t_out = np.minimum(t_out, hi)
     return t_in, np.maximum(t_out, t_in)
-
-
-def _read_map_yaml(path: Path) -> dict:
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ValueError(f"{path}: no such map file") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise ValueError(f"{path}: cannot read the map file ({e})") from None
-    try:
-        meta = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        raise ValueError(f"{path}: not valid YAML ({e})") from None
-    if not isinstance(meta, dict):
-        raise ValueError(f"{path}: expected a mapping with keys image, resolution and origin, got {meta!r}")
-    missing = [k for k in ("image", "resolution", "origin") if k not in meta]
-    if missing:
-        raise ValueError(f"{path}: missing key(s) {', '.join(missing)}")
-    out = {"image": meta["image"]}
-    if not isinstance(meta["image"], str) or not meta["image"]:
-        raise ValueError(f"{path}: image: expected the image's file name, got {meta['image']!r}")
-    out["resolution"] = _number(path, meta, "resolution", lambda v: v > 0, "a positive cell size in m")
-    origin = meta["origin"]
-    if not (isinstance(origin, list) and len(origin) == 3
-            and all(isinstance(v, (int, float)) and math.isfinite(v) for v in origin)):
-        raise ValueError(f"{path}: origin: expected [x, y, yaw] (three numbers), got {origin!r}")
-    if origin[2] != 0:
-        raise ValueError(f"{path}: origin: expected yaw 0 (rotated maps are not supported), got {origin[2]!r}")
-    out["origin"] = [float(v) for v in origin]
-    out["negate"] = meta.get("negate", 0)
-    if out["negate"] not in (0, 1):
-        raise ValueError(f"{path}: negate: expected 0 or 1, got {out['negate']!r}")
-    out["occupied_thresh"] = _number(path, meta, "occupied_thresh", lambda v: 0 <= v <= 1,
-                                     "a probability in [0, 1]", 0.65)
-    out["free_thresh"] = _number(path, meta, "free_thresh", lambda v: 0 <= v <= out["occupied_thresh"],
-                                 "a probability in [0, occupied_thresh]", 0.196)
-    mode = meta.get("mode", "trinary")
-    if mode != "trinary":
-        raise ValueError(f"{path}: mode: expected 'trinary' (the only mode read), got {mode!r}")
-    return out
-
-
-def _number(path: Path, meta: dict, key: str, ok, expected: str, default=None) -> float:
-    value = meta.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not ok(value):
-        raise ValueError(f"{path}: {key}: expected {expected}, got {value!r}")
-    return float(value)
-
-
-# Binary PGM: "P5", width, height, maxval, separated by whitespace or comments, then one
-# whitespace byte and the pixels, row by row from the top.
-_SEP = rb"(?:\s|#[^\n]*\n)+"
-_PGM_HEADER = re.compile(rb"P5" + _SEP + rb"(\d+)" + _SEP + rb"(\d+)" + _SEP + rb"(\d+)\s")
-
-
-def _read_pgm(path: Path) -> np.ndarray:
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise ValueError(f"{path}: no such map image") from None
-    except OSError as e:
-        raise ValueError(f"{path}: cannot read the map image ({e})") from None
-    if not data.startswith(b"P5"):
-        raise ValueError(f"{path}: not a binary PGM image (expected it to start with 'P5')")
-    header = _PGM_HEADER.match(data)
-    if header is None:
-        raise ValueError(f"{path}: unreadable PGM header (expected 'P5 width height maxval')")
-    width, height, maxval = (int(g) for g in header.groups())
-    if width < 1 or height < 1:
-        raise ValueError(f"{path}: expected a positive image size, got {width} x {height}")
-    if not 1 <= maxval <= 255:
-        raise ValueError(f"{path}: expected 8-bit pixels (maxval 1..255), got maxval {maxval}")
-    body = data[header.end():]
-    if len(body) < width * height:
-        raise ValueError(f"{path}: truncated: expected {width * height} bytes of pixels, found {len(body)}")
-    pixels = np.frombuffer(body, dtype=np.uint8, count=width * height).reshape(height, width)
-    return pixels.astype(float) * (255.0 / maxval)
