@@ -4,12 +4,11 @@ Contact between the ten objects and their tables costs most of a plant step, whi
 of a mission no part of the robot is anywhere near them. So, as game physics engines do, an
 object that has come to rest with no part of the robot near is put to sleep: its floating
 joint is locked (SAP leaves its degrees of freedom out of the problem) and its collision
-geometry is filtered out of contact (a transient filter in the scene graph's context), until
-part of the robot comes near again or an awake object moves close to it. Locking alone left
-the geometry queries and the contact constraints of its support points in every step: on
-house_2022 with the robot standing, 0.98 ms a 5 ms step with the objects locked, 0.42 ms
-locked and filtered, 0.46 ms without the objects at all. Sleeping is physics bookkeeping on
-the world side; the robot's program knows nothing of it.
+geometry leaves the contact problem (its proximity role is removed in the scene graph's
+context, and given back with its collision filters on waking), until part of the robot comes
+near again or an awake object moves close to it. Locking alone left the geometry queries of
+its support points in every step. Sleeping is physics bookkeeping on the world side; the
+robot's program knows nothing of it.
 """
 
 from __future__ import annotations
@@ -17,7 +16,7 @@ from __future__ import annotations
 import dataclasses as dc
 
 import numpy as np
-from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, Role
+from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, ProximityProperties, Role
 from pydrake.systems.analysis import Simulator
 
 from youbot_drake import youbot_model as ym
@@ -41,45 +40,59 @@ class SleepSettings:
 
 class ObjectSleep:
     """Puts resting objects far from the robot to sleep (locked, out of contact) and wakes them
-    when it comes near, an island of touching objects at a time. The filters it applies live
-    in the scene graph's context: one ObjectSleep serves one simulation's context."""
+    when it comes near, an island of touching objects at a time. What it changes lives in the
+    plant's and the scene graph's contexts: one ObjectSleep serves one simulation's context."""
 
     def __init__(self, plant, scene_graph, objects, settings: SleepSettings = SleepSettings()):
         self._plant = plant
         self._scene_graph = scene_graph
+        self._source = plant.get_source_id()
         self._settings = settings
         self._objects = [plant.GetBodyByName(o.name) for o in objects]
         self._radius = np.array([np.linalg.norm(o.size_m) / 2 for o in objects])
         youbot = plant.GetModelInstanceByName(ym.MODEL_NAME)
         self._robot = [plant.get_body(i) for i in plant.GetBodyIndices(youbot)]
         self._rest_since = [None] * len(self._objects)
-        everything = GeometrySet(scene_graph.model_inspector().GetAllGeometryIds(Role.kProximity))
-        # A sleeping object's geometry touches nothing, itself included.
-        self._out_of_contact = [
-            CollisionFilterDeclaration()
-            .ExcludeBetween(GeometrySet(plant.GetCollisionGeometriesForBody(body)), everything)
-            for body in self._objects
-        ]
-        self._filters = [None] * len(self._objects)  # the transient filter of each sleeping object
+        # What a woken object's geometry gets back: its proximity properties, and the model's
+        # collision filters between it and the geometry of other frames (an object's own shape
+        # against the furniture: station.rest_objects_on_supports), which leave with the role.
+        inspector = scene_graph.model_inspector()
+        proximity = inspector.GetAllGeometryIds(Role.kProximity)
+        self._geometry = []
+        for body in self._objects:
+            mine = []
+            for g in plant.GetCollisionGeometriesForBody(body):
+                frame = inspector.GetFrameId(g)
+                filtered = [h for h in proximity if inspector.GetFrameId(h) != frame and inspector.CollisionFiltered(g, h)]
+                mine.append((g, ProximityProperties(inspector.GetProximityProperties(g)), filtered))
+            self._geometry.append(mine)
+        self._out = set()  # the geometry out of contact now
 
     def asleep(self, plant_context) -> list[bool]:
         return [body.is_locked(plant_context) for body in self._objects]
 
     def out_of_contact(self, scene_graph_context) -> list[bool]:
-        """Whether each object's geometry is filtered out of contact in this context."""
-        manager = self._scene_graph.collision_filter_manager(scene_graph_context)
-        return [f is not None and manager.IsActive(f) for f in self._filters]
+        """Whether each object's geometry is out of the contact problem (no proximity role) in
+        this context."""
+        inspector = self._scene_graph.get_query_output_port().Eval(scene_graph_context).inspector()
+        return [all(inspector.GetProximityProperties(g) is None for g, _, _ in mine) for mine in self._geometry]
 
     def _sleep(self, i, plant_context, scene_graph_context) -> None:
         self._objects[i].Lock(plant_context)
-        manager = self._scene_graph.collision_filter_manager(scene_graph_context)
-        self._filters[i] = manager.ApplyTransient(self._out_of_contact[i])
+        for g, _, _ in self._geometry[i]:
+            self._scene_graph.RemoveRole(scene_graph_context, self._source, g, Role.kProximity)
+            self._out.add(g)
 
     def _wake(self, i, plant_context, scene_graph_context) -> None:
         self._objects[i].Unlock(plant_context)
-        if self._filters[i] is not None:
-            self._scene_graph.collision_filter_manager(scene_graph_context).RemoveDeclaration(self._filters[i])
-            self._filters[i] = None
+        for g, properties, _ in self._geometry[i]:
+            self._scene_graph.AssignRole(scene_graph_context, self._source, g, properties)
+            self._out.discard(g)
+        manager = self._scene_graph.collision_filter_manager(scene_graph_context)
+        for g, _, filtered in self._geometry[i]:
+            partners = [h for h in filtered if h not in self._out]  # a sleeper gets its own back
+            if partners:
+                manager.Apply(CollisionFilterDeclaration().ExcludeBetween(GeometrySet(g), GeometrySet(partners)))
 
     def islands(self, where: np.ndarray) -> list[np.ndarray]:
         """The objects (indices) in groups whose bounding spheres are within island_gap_m."""
