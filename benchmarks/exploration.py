@@ -1,16 +1,19 @@
 """Exploration benchmark (milestone 1.i and, as they come, 1.ii-1.iii): full runs, measured.
 
     python -m benchmarks.exploration [--localization gps] [--seeds 0 1 2] [--scenarios house_2022 house_diagonal]
+                                     [--baseline REV]
 
 Each run is `youbot-drake explore` (runs/explore.py) to completion or the time limit; the
 table compares every figure with the issue's targets and the whole report goes to
-out/bench/exploration_<localization>.json.
+out/bench/exploration_<localization>.json. With --baseline REV each run is run first by REV's
+code (benchmarks/baseline.py), and the report compares the two.
 """
 
 import argparse
 from pathlib import Path
 
-from benchmarks.report import report_runs
+from benchmarks.baseline import baseline_tree, compare, run_baseline
+from benchmarks.report import report_runs, write_report
 from youbot_drake.runs.explore import ExploreOptions, run_exploration
 from youbot_drake.station.scenario import load_scenario
 
@@ -31,6 +34,9 @@ TARGETS = {  # (metric, test, target): the navigation issue's, for 1.i with GPS
                    ("collisions", lambda v: v == 0, "0"),
                    ("tick_ms_median", lambda v: v < 5, "< 5")],
 }
+# Compared with --baseline: the speed, and what must not change.
+BASELINE_COLUMNS = ["realtime_factor", "wall_time_s", "sim_time_s", "coverage", "occupied_precision",
+                    "occupied_recall", "collisions", "pose_rmse_m"]
 COLUMNS = ["finished", "sim_time_s", "coverage", "coverage_strict", "occupied_precision", "occupied_recall",
            "collisions", "path_length_m", "tick_ms_median", "tick_ms_p95", "realtime_factor", "pose_rmse_m",
            "pose_p95_m", "yaw_rmse_deg", "trilateration_rmse_m", "pose_vs_trilateration", "localized_at_s",
@@ -44,12 +50,21 @@ def main(argv=None):
     parser.add_argument("--scenarios", nargs="+", default=["house_2022", "house_diagonal"])
     parser.add_argument("--max-sim-time", type=float, default=400.0)
     parser.add_argument("--out", default="out/bench")
+    parser.add_argument("--baseline", metavar="REV", help="also run REV's code, alternating with this tree's")
     args = parser.parse_args(argv)
+    old_tree = baseline_tree(args.baseline) if args.baseline else None
+    old_runs = []
     out = Path(args.out)
     runs = []
     for name in args.scenarios:
         seeds = args.seeds if name == args.scenarios[0] else args.seeds[:1]
         for seed in seeds:
+            if old_tree is not None:
+                print(f"{name}, seed {seed}, {args.baseline}:", flush=True)
+                old = run_baseline(old_tree, "benchmarks.exploration", [
+                    "--localization", args.localization, "--seeds", str(seed), "--scenarios", name,
+                    "--max-sim-time", str(args.max_sim_time)], f"exploration_{args.localization}")
+                old_runs.append(old["runs"][0])
             print(f"{name}, seed {seed}:", flush=True)
             run_out = out / f"exploration_{args.localization}" / f"{name}_seed{seed}"
             metrics = run_exploration(load_scenario(name), run_out, ExploreOptions(
@@ -60,6 +75,11 @@ def main(argv=None):
             runs.append(metrics)
     report_runs(out, f"exploration_{args.localization}", f"exploration with {args.localization}", runs,
                 TARGETS.get(args.localization, []), COLUMNS)
+    if old_tree is not None:
+        medians = compare(f"exploration with {args.localization} against {args.baseline}", old_runs, runs,
+                          BASELINE_COLUMNS, ("scenario", "seed"))
+        write_report(out, f"exploration_{args.localization}_baseline",
+                     {"rev": args.baseline, "baseline_runs": old_runs, "runs": runs, "median": medians})
 
 
 if __name__ == "__main__":

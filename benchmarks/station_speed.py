@@ -1,13 +1,15 @@
 """The station's real-time factor: the youBot driving through house_2022 at 0.5 m/s.
 
-    python -m benchmarks.station_speed [--runs 3] [--duration 60] [--out out/bench]
+    python -m benchmarks.station_speed [--runs 3] [--duration 60] [--out out/bench] [--baseline REV]
 
 The route follows the south room back and forth (ground truth steers it: this measures the
 world, not the robot's program), arm at rest. The default station scans with the lidar at
 20 Hz (the scenario's default); the camera captures on request, and nothing requests here.
 "sensors idle" sets both sensors' periods to 1e6 s (one scan at the start), so the difference
 between the two is what the lidar costs. Each configuration runs several times; the report
-gives the median and the spread, and the ratios measured in the same session.
+gives the median and the spread, and the ratios measured in the same session. With
+--baseline REV each round of the three configurations runs first with REV's code, then with
+this tree's (benchmarks/baseline.py), and the report compares the two.
 """
 
 import argparse
@@ -21,6 +23,7 @@ from youbot_drake.station.scenario import load_scenario
 from youbot_drake.station.simulation import StationSimulation
 from youbot_drake.station.station import make_station
 
+from benchmarks.baseline import baseline_tree, run_baseline
 from benchmarks.report import write_report
 
 SPEED_M_S = 0.5
@@ -79,20 +82,30 @@ def main(argv=None):
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--duration", type=float, default=60.0)
     parser.add_argument("--out", default="out/bench")
+    parser.add_argument("--baseline", metavar="REV", help="also run REV's code, alternating with this tree's")
     args = parser.parse_args(argv)
     configs = {
         DEFAULT: dict(sleep_objects=True),
         IDLE: dict(sleep_objects=True, sensors_idle=True),
         FULL: dict(sleep_objects=False),
     }
-    results = {}
-    for label, kwargs in configs.items():
-        runs = []
-        for i in range(args.runs):
-            runs.append(drive_route(args.duration, **kwargs))
-            print(f"  {label} run {i + 1}: {runs[-1]['realtime_factor']:.1f}x real time, "
-                  f"{runs[-1]['path_m']:.1f} m driven", flush=True)
-        results[label] = {"runs": runs, "median_realtime_factor": median_of(runs, "realtime_factor")}
+    old_tree = baseline_tree(args.baseline) if args.baseline else None
+    runs = {label: [] for label in configs}
+    old_runs = {label: [] for label in configs}
+    # Round by round: each configuration once, REV's code before this tree's.
+    for i in range(args.runs):
+        if old_tree is not None:
+            old = run_baseline(old_tree, "benchmarks.station_speed", ["--runs", "1", "--duration", str(args.duration)],
+                               "station_speed")
+            for label in configs:
+                old_runs[label].append(old[label]["runs"][0])
+                print(f"  {label} run {i + 1}, {args.baseline}: {old_runs[label][-1]['realtime_factor']:.1f}x real time",
+                      flush=True)
+        for label, kwargs in configs.items():
+            runs[label].append(drive_route(args.duration, **kwargs))
+            print(f"  {label} run {i + 1}: {runs[label][-1]['realtime_factor']:.1f}x real time, "
+                  f"{runs[label][-1]['path_m']:.1f} m driven", flush=True)
+    results = {label: {"runs": r, "median_realtime_factor": median_of(r, "realtime_factor")} for label, r in runs.items()}
     print(f"\nstation real-time factor, {args.duration:g} s simulated at 0.5 m/s, median of {args.runs}:")
     for label, r in results.items():
         factors = [x["realtime_factor"] for x in r["runs"]]
@@ -103,6 +116,13 @@ def main(argv=None):
     per_scan_ms = (1 / rtf[DEFAULT] - 1 / rtf[IDLE]) / 20 * 1e3
     print(f"  the lidar at 20 Hz: {rtf[IDLE] / rtf[DEFAULT]:.2f}x slower than idle, "
           f"{per_scan_ms:.1f} ms of wall time per scan")
+    if old_tree is not None:
+        print(f"\nagainst {args.baseline} (the same rounds, alternated):")
+        for label in configs:
+            old = median_of(old_runs[label], "realtime_factor")
+            results[label]["baseline"] = {"rev": args.baseline, "runs": old_runs[label], "median_realtime_factor": old}
+            print(f"  {label:50s} {old:6.1f}x -> {rtf[label]:6.1f}x   x{rtf[label] / old:.2f}  "
+                  "(old runs: " + ", ".join(f"{r['realtime_factor']:.1f}" for r in old_runs[label]) + ")")
     write_report(args.out, "station_speed", results)
 
 
