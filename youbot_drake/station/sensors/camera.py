@@ -27,10 +27,11 @@ Ports (sensor frame S: x forward along the optical axis, y left, z up; the camer
   `points.reshape(3, N)` gives rows x, y, z; point k is pixel (u, v) = (k % width, k // width),
   row v = 0 at the top. NaN where nothing lies within [range_min_m, range_max_m] of depth
   (distance along the optical axis, the clipping planes of the course's vision sensor);
-- output `color_image` (ImageRgba8U; only when settings.color);
+- output `color_image` (ImageRgba8U; only when settings.color): the last capture's colours;
 - output `capture_count` [1]: how many captures so far (a consumer sees a fresh frame when
   it changes); output `capture_time` [1] s: the time of the last capture (NaN before the first).
-All outputs are the system's state (the plant's steps never call into Python).
+All outputs are the system's state (the plant's steps never call into Python); `color_image`
+copies the state's pixels into an image when read after a capture.
 """
 
 # No `from __future__ import annotations`: yaml_load_typed reads CameraSettings' real field types.
@@ -135,6 +136,21 @@ class _Renders:
             self.color_image = ImageRgba8U(w, h)
 
 
+class _Frame:
+    """The last colour capture's pixels (h, w, 4), never changed once captured: the copies of
+    the state that Drake makes at every tick (twice, captured or not) share them. An image in
+    the state was copied whole each time: 1 MB, 71 us a copy at 512 x 512."""
+
+    __slots__ = ("pixels",)
+
+    def __init__(self, pixels: np.ndarray):
+        pixels.flags.writeable = False
+        self.pixels = pixels
+
+    def __deepcopy__(self, memo):
+        return self
+
+
 class RgbdCamera(LeafSystem):
     """The course's RGB-D camera on the youBot's turning casing; see the module for its ports."""
 
@@ -159,9 +175,12 @@ class RgbdCamera(LeafSystem):
         self.DeclareStateOutputPort("points", self._points)
         self._image = None
         if s.color:
-            self._image = self.DeclareAbstractState(
-                AbstractValue.Make(ImageRgba8U(s.color_width_px, s.color_height_px)))
-            self.DeclareStateOutputPort("color_image", self._image)
+            w, h = s.color_width_px, s.color_height_px
+            self._image = self.DeclareAbstractState(AbstractValue.Make(_Frame(np.zeros((h, w, 4), np.uint8))))
+            # The frame's pixels as an image, copied when a consumer reads it after a capture.
+            self.DeclareAbstractOutputPort(
+                "color_image", lambda: AbstractValue.Make(ImageRgba8U(w, h)), self._calc_color,
+                prerequisites_of_calc={self.abstract_state_ticket(self._image)})
         self.DeclareStateOutputPort("capture_count", self._count)
         self.DeclareStateOutputPort("capture_time", self._time)
         self.DeclarePeriodicUnrestrictedUpdateEvent(s.period_s, ticks.SENSORS_S, self._tick)
@@ -212,7 +231,10 @@ class RgbdCamera(LeafSystem):
         discrete.get_mutable_vector(self._time).SetAtIndex(0, context.get_time())
         if renders.color is not None:
             image = self._renderer.render_color(renders.color, X_WC, renders.color_image)
-            state.get_mutable_abstract_state(self._image).set_value(image)  # a copy
+            state.get_mutable_abstract_state(self._image).set_value(_Frame(np.array(image.data)))
+
+    def _calc_color(self, context, output):
+        output.get_mutable_value().mutable_data[:] = context.get_abstract_state(self._image).get_value().pixels
 
 
 def add_camera(builder, plant, scene_graph, youbot, settings: CameraSettings | None = None,
