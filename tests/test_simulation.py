@@ -68,7 +68,8 @@ def test_sleeping_objects_wake_when_the_robot_comes():
 
 
 def contact_bodies(sim):
-    """The bodies with geometry within 1 mm of another's that contact may use (unfiltered)."""
+    """The bodies with geometry within 1 mm of another's that contact may use (with the
+    proximity role, unfiltered)."""
     query = sim.scene_graph.get_query_output_port().Eval(sim.scene_graph_context)
     inspector = query.inspector()
     ids = [g for p in query.ComputeSignedDistancePairwiseClosestPoints(1e-3) for g in (p.id_A, p.id_B)]
@@ -93,3 +94,11 @@ def test_a_sleeping_object_is_out_of_contact_until_it_wakes():
     assert not states["yellowCylinder"] and states["greenRectangle"], states
     assert "yellowCylinder" in contact_bodies(sim)  # back on its supports
     assert "greenRectangle" not in contact_bodies(sim)
+    # Woken, its own shape is filtered against the furniture again, as the station set it up.
+    inspector = sim.scene_graph.get_query_output_port().Eval(sim.scene_graph_context).inspector()
+    plant = sim.plant
+    house = plant.GetCollisionGeometriesForBody(plant.GetBodyByName("house"))
+    (shape,) = [g for g in plant.GetCollisionGeometriesForBody(plant.GetBodyByName("yellowCylinder"))
+                if inspector.GetName(g).endswith("yellowCylinder_collision")]
+    assert inspector.GetProximityProperties(shape) is not None
+    assert all(inspector.CollisionFiltered(shape, g) for g in house)
