@@ -1,6 +1,7 @@
 """The particle filter core on synthetic drives: beacon ranges with the course's noise, the exact
 compass, and odometry integrated from wheel travel with 3 % slip (as WheelOdometry does)."""
 
+import copy
 import dataclasses as dc
 import math
 
@@ -351,3 +352,20 @@ def test_wheel_slip_the_compass_shows_widens_the_motion_noise():
     without = run(dc.replace(ParticleFilterSettings(), slip_translation_m_per_rad=0.0))
     print(f"max error over a 19 cm push: {with_slip * 100:.1f} cm with the slip noise, {without * 100:.1f} cm without")
     assert with_slip < 0.05 and without > 2 * with_slip
+
+
+def test_a_copy_steps_as_the_original_would_and_apart_from_it(middle_drive):
+    # Drake copies the estimator's state (deepcopy) twice a tick; the copy takes the steps.
+    d = middle_drive
+    pf = filter_at(d.true[0][:2], d.compass[0])
+    twin = copy.deepcopy(pf)
+    assert twin.settings is pf.settings and twin.xy is not pf.xy and twin.rng is not pf.rng
+    before = pf.xy.copy()
+    for k in range(1, 20):
+        twin.step(relative_pose(d.odometry[k - 1], d.odometry[k]), d.ranges[k], BEACONS, d.compass[k])
+    np.testing.assert_array_equal(pf.xy, before)  # the original is untouched
+    for k in range(1, 20):
+        pf.step(relative_pose(d.odometry[k - 1], d.odometry[k]), d.ranges[k], BEACONS, d.compass[k])
+    np.testing.assert_array_equal(twin.xy, pf.xy)
+    np.testing.assert_array_equal(twin.log_weights, pf.log_weights)
+    assert twin.rng.random() == pf.rng.random()

@@ -167,6 +167,18 @@ class ParticleFilter:
         self.recoveries = 0
         self.last_compass_yaw = math.nan  # the last update's compass reading, for the slip
 
+    def __deepcopy__(self, memo):
+        """A copy whose steps draw what this filter's would. Drake copies the estimator's
+        state twice a tick: copying the arrays and moving the generator's state into a new
+        generator takes ~20 us where deepcopy's pickle of the generator took ~55 us, 150 us
+        for the whole filter. The settings are shared: the filter never changes them."""
+        twin = object.__new__(type(self))
+        twin.__dict__.update({k: v.copy() if isinstance(v, np.ndarray) else v for k, v in self.__dict__.items()})
+        bits = type(self.rng.bit_generator)(0)
+        bits.state = self.rng.bit_generator.state
+        twin.rng = np.random.Generator(bits)
+        return twin
+
     # --- the filter's steps -------------------------------------------------------------
 
     def initialize(self, ranges, beacons_xyz, yaw) -> None:
