@@ -369,3 +369,16 @@ def test_a_copy_steps_as_the_original_would_and_apart_from_it(middle_drive):
     np.testing.assert_array_equal(twin.xy, pf.xy)
     np.testing.assert_array_equal(twin.log_weights, pf.log_weights)
     assert twin.rng.random() == pf.rng.random()
+
+
+def test_logsumexp_agrees_with_scipy_and_survives_extremes():
+    from scipy.special import logsumexp as scipy_logsumexp
+
+    from youbot_drake.autonomy.estimation.particle_filter import logsumexp
+
+    rng = np.random.default_rng(1)
+    for scale in (1.0, 30.0, 700.0):
+        values = rng.normal(size=1000) * scale
+        assert logsumexp(values) == pytest.approx(scipy_logsumexp(values), rel=1e-12)
+    assert logsumexp(np.full(5, -np.inf)) == -np.inf
+    assert logsumexp(np.array([-np.inf, 0.0])) == 0.0

@@ -58,7 +58,7 @@ import dataclasses as dc
 import math
 
 import numpy as np
-from scipy.special import log_ndtr, logsumexp
+from scipy.special import log_ndtr
 
 from youbot_drake.autonomy.estimation.trilateration import (
     circle_intersections, horizontal_ranges, predicted_ranges, trilaterate,
@@ -380,6 +380,15 @@ class ParticleFilter:
     def _require_initialized(self):
         if not self.initialized:
             raise RuntimeError("ParticleFilter: initialize() from the first readings before anything else")
+
+
+def logsumexp(values: np.ndarray) -> float:
+    """log(sum(exp(values))) without overflow; -inf when every value is -inf. scipy.special's
+    takes ~130 us on 1000 values (its array-API dispatch), this ~10 us, twice a tick."""
+    top = np.max(values)
+    if not np.isfinite(top):
+        return float(top)
+    return float(top + np.log(np.sum(np.exp(values - top))))
 
 
 def _normalised(log_weights: np.ndarray) -> np.ndarray:
