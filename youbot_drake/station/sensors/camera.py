@@ -240,7 +240,7 @@ class RgbdCamera(LeafSystem):
 def add_camera(builder, plant, scene_graph, youbot, settings: CameraSettings | None = None,
                name: str = "youbot.camera", renderer: SensorRenderer | None = None) -> RgbdCamera:
     """Adds the camera, rendering on `renderer` (a new SensorRenderer without the robot if None;
-    pass one to share it with the lidar), and feeds it the scene graph's queries (`view_angle`
+    pass one to share it between cameras), and feeds it the scene graph's queries (`view_angle`
     and `capture` are left for the caller). Call after plant.Finalize() and before building."""
     if renderer is None:
         renderer = SensorRenderer(plant, scene_graph, youbot)

@@ -48,10 +48,10 @@ R_SENSOR_CAMERA = RotationMatrix(RollPitchYaw(-np.pi / 2, 0.0, -np.pi / 2))
 
 
 def _make_engine():
-    # Mesa's llvmpipe (the CPU renderer here) splits each frame over worker threads; for the
-    # lidar's 256 x 2 strips on 2 cores the hand-off costs more than it saves. Rendering on the
-    # calling thread measured 8.1-8.3x real time for the driving scene against 6.4-7.7x
-    # (benchmarks/station_speed.py's route, A/B in one session). It must be set before the
+    # Mesa's llvmpipe (the CPU renderer here) splits each frame over worker threads; for small
+    # frames on 2 cores the hand-off costs more than it saves. Measured when the lidar still
+    # rendered 256 x 2 strips here: on the calling thread 8.1-8.3x real time for the driving
+    # scene against 6.4-7.7x (benchmarks/station_speed.py's route, A/B in one session). It must be set before the
     # first GL context; a value the user set wins.
     os.environ.setdefault("LP_NUM_THREADS", "0")
     return MakeRenderEngineVtk(render_params())
@@ -69,7 +69,7 @@ def render_params() -> RenderEngineVtkParams:
 
 class SensorRenderer:
     """The sensors' render engine: every geometry with the perception role except the youBot's,
-    kept at the poses of the last `update`. A plain object (not a system) that the sensors
+    kept at the poses of the last `update`. A plain object (not a system) that cameras can
     share; build it after `plant.Finalize()`, once every geometry is registered (geometry added
     later is not seen). `hide_robot=False` keeps the robot in view (for tests).
 
