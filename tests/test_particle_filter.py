@@ -1,6 +1,7 @@
 """The particle filter core on synthetic drives: beacon ranges with the course's noise, the exact
 compass, and odometry integrated from wheel travel with 3 % slip (as WheelOdometry does)."""
 
+import copy
 import dataclasses as dc
 import math
 
@@ -13,7 +14,8 @@ from youbot_drake.autonomy.estimation.particle_filter import (
 )
 from youbot_drake.autonomy.estimation.trilateration import predicted_ranges, trilaterate
 from youbot_drake.station.sensors.beacons import beacon_ranges
-from youbot_drake.station.sensors.odometry import compose_planar, integrate_wheels, twist_displacement
+from youbot_drake.planar import compose
+from youbot_drake.station.sensors.odometry import integrate_wheels, twist_displacement
 
 BEACONS = np.array([[0.0, -7.3, 0.05], [7.3, 0.0, 0.05], [-7.3, 5.0, 0.05]])  # house_2022
 BASE_Z = 0.096
@@ -45,7 +47,7 @@ def synthetic_drive(segments, start, max_range_m=math.inf, seed=0, slip_fraction
     true, odometry = [np.array(start, dtype=float)], [np.zeros(3)]
     for twist, seconds in segments:
         for _ in range(round(seconds / DT)):
-            true.append(compose_planar(true[-1], twist_displacement(twist, DT)))
+            true.append(compose(true[-1], twist_displacement(twist, DT)))
             travel = wheel_speeds(twist) * DT
             slip = rng.standard_normal(4) * slip_fraction * np.abs(travel)
             odometry.append(integrate_wheels(odometry[-1], travel + slip))
@@ -96,12 +98,12 @@ def west_drive():
 # --- helpers ---------------------------------------------------------------------------------
 
 
-def test_relative_pose_undoes_compose_planar():
+def test_relative_pose_undoes_compose():
     rng = np.random.default_rng(0)
     for _ in range(50):
         previous = rng.uniform([-5, -5, -10], [5, 5, 10])  # odometry's yaw is not wrapped
         delta = rng.uniform([-0.1, -0.1, -0.3], [0.1, 0.1, 0.3])
-        current = compose_planar(previous, delta)
+        current = compose(previous, delta)
         np.testing.assert_allclose(relative_pose(previous, current), delta, atol=1e-12)
     # Across the +-pi seam the increment is the short way round.
     np.testing.assert_allclose(relative_pose([0, 0, math.pi - 0.01], [0, 0, -math.pi + 0.01])[2], 0.02, atol=1e-12)
@@ -337,7 +339,7 @@ def test_wheel_slip_the_compass_shows_widens_the_motion_noise():
         pose, odo = true.copy(), odometry.copy()
         errors = []
         for _ in range(60):
-            odo_next = compose_planar(odo, (0.0, 0.0, 0.025))
+            odo_next = compose(odo, (0.0, 0.0, 0.025))
             pose = np.array([*(pose[:2] + 0.0032 * outward), pose[2] + 0.013])
             ranges = np.array([np.hypot(*(pose[:2] - beacon[0, :2])) + rng.normal(0.0, 0.01)])
             ranges = np.hypot(ranges, BASE_Z - beacon[0, 2])
@@ -350,3 +352,33 @@ def test_wheel_slip_the_compass_shows_widens_the_motion_noise():
     without = run(dc.replace(ParticleFilterSettings(), slip_translation_m_per_rad=0.0))
     print(f"max error over a 19 cm push: {with_slip * 100:.1f} cm with the slip noise, {without * 100:.1f} cm without")
     assert with_slip < 0.05 and without > 2 * with_slip
+
+
+def test_a_copy_steps_as_the_original_would_and_apart_from_it(middle_drive):
+    # Drake copies the estimator's state (deepcopy) twice a tick; the copy takes the steps.
+    d = middle_drive
+    pf = filter_at(d.true[0][:2], d.compass[0])
+    twin = copy.deepcopy(pf)
+    assert twin.settings is pf.settings and twin.xy is not pf.xy and twin.rng is not pf.rng
+    before = pf.xy.copy()
+    for k in range(1, 20):
+        twin.step(relative_pose(d.odometry[k - 1], d.odometry[k]), d.ranges[k], BEACONS, d.compass[k])
+    np.testing.assert_array_equal(pf.xy, before)  # the original is untouched
+    for k in range(1, 20):
+        pf.step(relative_pose(d.odometry[k - 1], d.odometry[k]), d.ranges[k], BEACONS, d.compass[k])
+    np.testing.assert_array_equal(twin.xy, pf.xy)
+    np.testing.assert_array_equal(twin.log_weights, pf.log_weights)
+    assert twin.rng.random() == pf.rng.random()
+
+
+def test_logsumexp_agrees_with_scipy_and_survives_extremes():
+    from scipy.special import logsumexp as scipy_logsumexp
+
+    from youbot_drake.autonomy.estimation.particle_filter import logsumexp
+
+    rng = np.random.default_rng(1)
+    for scale in (1.0, 30.0, 700.0):
+        values = rng.normal(size=1000) * scale
+        assert logsumexp(values) == pytest.approx(scipy_logsumexp(values), rel=1e-12)
+    assert logsumexp(np.full(5, -np.inf)) == -np.inf
+    assert logsumexp(np.array([-np.inf, 0.0])) == 0.0

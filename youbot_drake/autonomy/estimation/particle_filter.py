@@ -58,13 +58,13 @@ import dataclasses as dc
 import math
 
 import numpy as np
-from scipy.special import log_ndtr, logsumexp
+from scipy.special import log_ndtr
 
 from youbot_drake.autonomy.estimation.trilateration import (
     circle_intersections, horizontal_ranges, predicted_ranges, trilaterate,
 )
 from youbot_drake.youbot_model import BASE_HEIGHT_M
-from youbot_drake.planar import wrap_angle  # noqa: F401  (also this module's API)
+from youbot_drake.planar import relative, wrap_angle  # wrap_angle: also this module's API
 
 
 @dc.dataclass
@@ -125,12 +125,10 @@ class ParticleFilterSettings:
 
 def relative_pose(previous, current) -> np.ndarray:
     """The increment (dx, dy, dyaw) from pose previous to pose current, in previous' frame:
-    compose_planar(previous, relative_pose(previous, current)) == current (yaw wrapped)."""
-    x0, y0, yaw0 = previous
-    x1, y1, yaw1 = current
-    c, s = math.cos(yaw0), math.sin(yaw0)
-    dx, dy = x1 - x0, y1 - y0
-    return np.array([c * dx + s * dy, -s * dx + c * dy, float(wrap_angle(yaw1 - yaw0))])
+    planar.compose(previous, relative_pose(previous, current)) == current (yaw wrapped)."""
+    increment = relative(previous, current)
+    increment[2] = wrap_angle(increment[2])
+    return increment
 
 
 def search_box(beacons_xyz, house_size_m: float = 15.0) -> tuple[np.ndarray, np.ndarray]:
@@ -168,6 +166,18 @@ class ParticleFilter:
         self.lost_count = 0  # steps running with the heard ranges unlikely under the cloud
         self.recoveries = 0
         self.last_compass_yaw = math.nan  # the last update's compass reading, for the slip
+
+    def __deepcopy__(self, memo):
+        """A copy whose steps draw what this filter's would. Drake copies the estimator's
+        state twice a tick: copying the arrays and moving the generator's state into a new
+        generator takes ~20 us where deepcopy's pickle of the generator took ~55 us, 150 us
+        for the whole filter. The settings are shared: the filter never changes them."""
+        twin = object.__new__(type(self))
+        twin.__dict__.update({k: v.copy() if isinstance(v, np.ndarray) else v for k, v in self.__dict__.items()})
+        bits = type(self.rng.bit_generator)(0)
+        bits.state = self.rng.bit_generator.state
+        twin.rng = np.random.Generator(bits)
+        return twin
 
     # --- the filter's steps -------------------------------------------------------------
 
@@ -370,6 +380,15 @@ class ParticleFilter:
     def _require_initialized(self):
         if not self.initialized:
             raise RuntimeError("ParticleFilter: initialize() from the first readings before anything else")
+
+
+def logsumexp(values: np.ndarray) -> float:
+    """log(sum(exp(values))) without overflow; -inf when every value is -inf. scipy.special's
+    takes ~130 us on 1000 values (its array-API dispatch), this ~10 us, twice a tick."""
+    top = np.max(values)
+    if not np.isfinite(top):
+        return float(top)
+    return float(top + np.log(np.sum(np.exp(values - top))))
 
 
 def _normalised(log_weights: np.ndarray) -> np.ndarray:
