@@ -48,10 +48,8 @@ class Mapper(LeafSystem):
         self._grid = self.DeclareAbstractState(AbstractValue.Make(start))
         self._timer = ticks.TickTimer(self)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, ticks.MAPPER_S, self._update)
-        self.DeclareAbstractOutputPort(
-            "grid", lambda: AbstractValue.Make(OccupancyGrid(start.settings, center_xy)), self._calc_grid,
-            prerequisites_of_calc={self.abstract_state_ticket(self._grid)},
-        )
+        # A copy of the state, which is cheap: grids share their cells until one of them writes.
+        self.DeclareStateOutputPort("grid", self._grid)
 
     def _update(self, context, state):
         start = time.perf_counter()
@@ -64,8 +62,3 @@ class Mapper(LeafSystem):
             grid.clear_disc(pose[:2], self._settings.footprint_radius_m)
         # Every tick, drawn or not, so the run's tick times add up the same tick's stages.
         self._timer.record(state, start)
-
-    def _calc_grid(self, context, output):
-        # The grid itself, not a copy: an unrestricted update works on a copy of the state
-        # and replaces it, so the object handed out here never changes afterwards.
-        output.set_value(context.get_abstract_state(self._grid).get_value())
