@@ -9,6 +9,9 @@ Commands:
   run      the whole mission (2.i): explore, find the tables and the target table, move the
            easy table's objects onto it; writes the same files and tables.png.
   manipulate  the mission from a map saved by `explore` (--map DIR): tables and objects only.
+  houses   writes random scenario files that follow the course's assumptions, with pictures.
+  sweep    runs every combination of scenarios, seeds and localisations as tasks on Ray;
+           writes each run's folder, summary.csv/json, report.md and report.png.
 
 Exit codes: 0 the run finished; 1 the mission failed (the robot gave up, or --max-sim-time
 came first): the outputs are written and one line on stderr says why; 2 a user's mistake (a
@@ -279,6 +282,21 @@ def run_manipulate(args) -> dict:
     return run_explore(args, manipulate=True)
 
 
+def run_houses(args) -> dict:
+    if args.count < 1:
+        raise UsageError(f"--count {args.count}: expected a whole number >= 1")
+    if args.seed < 0:
+        raise UsageError(f"--seed {args.seed}: expected a whole number >= 0")
+    out = _output_dir(args.out)
+
+    from youbot_drake.houses.generate import write_houses
+
+    print(f"{args.count} random houses of seed {args.seed}:", flush=True)
+    paths = write_houses(args.count, args.seed, out, report=lambda line: print(line, flush=True))
+    print(f"wrote {len(paths)} scenario files and their pictures into {args.out}")
+    return {"finished": True}
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse's mistakes in one line, like the others (its default prints the usage too)."""
 
@@ -330,6 +348,12 @@ def make_parser() -> argparse.ArgumentParser:
         command.add_argument("--record", metavar="FILE.html", help="write a Meshcat replay that opens in a browser")
         command.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
         command.set_defaults(run=run)
+
+    houses = commands.add_parser("houses", help="write random houses (scenario files and pictures)")
+    houses.add_argument("--count", type=int, default=10, help="how many houses (default 10)")
+    houses.add_argument("--seed", type=int, default=0, help="the same seed writes the same houses (default 0)")
+    houses.add_argument("--out", default="out/houses", help="output folder (default out/houses)")
+    houses.set_defaults(run=run_houses)
     return parser
 
 
