@@ -205,6 +205,7 @@ def run_explore(args, manipulate: bool = False) -> dict:
     max_sim_time = _seconds("--max-sim-time", args.max_sim_time)
     if args.seed is not None and args.seed < 0:
         raise UsageError(f"--seed {args.seed}: expected a whole number >= 0")
+    _check_tables(args)
     scenario = load_scenario(args.scenario)
     _check_for_mission(args, scenario, args.localization)
     initial_grid = _saved_map(args, scenario) if getattr(args, "map", None) is not None else None
@@ -297,6 +298,57 @@ def run_houses(args) -> dict:
     return {"finished": True}
 
 
+def run_sweep(args) -> dict:
+    from youbot_drake.autonomy.diagram import LOCALIZATION_MILESTONE
+    from youbot_drake.sweep.plan import PlanError, parse_seeds, plan_runs, scenario_files
+
+    localizations = [loc.strip() for loc in args.localization.split(",") if loc.strip()]
+    for loc in localizations or [args.localization]:
+        if loc not in LOCALIZATION_MILESTONE:
+            raise UsageError(f"--localization {args.localization}: expected a comma-separated list of "
+                             f"{', '.join(LOCALIZATION_MILESTONE)}")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: expected a whole number >= 1")
+    _check_tables(args)
+    max_sim_time = _seconds("--max-sim-time", args.max_sim_time or (600.0 if args.command_to_run == "explore" else 1200.0))
+    # A run slower than half real time (a loaded machine runs at 1-6x) is taken as hung.
+    timeout = _seconds("--timeout", args.timeout) if args.timeout is not None else 2 * max_sim_time + 120
+    try:
+        seeds = parse_seeds(args.seeds)
+        files = scenario_files(args.scenarios)
+    except PlanError as e:
+        raise UsageError(str(e)) from None
+    for f in files:  # a scenario that cannot be used is the user's mistake: before any run
+        scenario = load_scenario(f)
+        for loc in localizations:
+            _check_for_mission(argparse.Namespace(scenario=str(f)), scenario, loc)
+    out = _output_dir(args.out)
+    specs = plan_runs(files, seeds, localizations, args.command_to_run, args.tables, max_sim_time, timeout)
+
+    from youbot_drake.sweep.engine import run_on_ray
+    from youbot_drake.sweep.report import collect_rows, write_reports
+
+    workers = args.workers or os.cpu_count() or 1
+    ran = run_on_ray(specs, out, workers, args.address, progress=not args.no_progress,
+                     log=lambda line: print(line, flush=True))
+    rows = collect_rows(specs, out)
+    where = f"cluster {args.address}" if args.address else f"local, {workers} workers"
+    write_reports(out, rows, {"engine": "ray", "where": where, **ran})
+    ok = sum(bool(r["success"]) for r in rows)
+    print(f"{ok} of {len(rows)} runs succeeded; wall time {ran['wall_time_s']:.0f} s; wrote {args.out}/summary.csv, "
+          "summary.json, report.md, report.png")
+    if ran["interrupted"]:
+        print("youbot-drake sweep: interrupted (Ctrl-C); the finished runs are kept, the next sweep skips them",
+              file=sys.stderr)
+    return {"finished": True, "interrupted": ran["interrupted"]}
+
+
+def _check_tables(args) -> None:
+    """--tables: easy is the mission as it is (2.i); all (2.ii, the packed table) is not built."""
+    if getattr(args, "tables", "easy") == "all":
+        raise UsageError("--tables all: the packed table (milestone 2.ii) is not built yet; use --tables easy")
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse's mistakes in one line, like the others (its default prints the usage too)."""
 
@@ -347,6 +399,8 @@ def make_parser() -> argparse.ArgumentParser:
                              help=f"simulated seconds at most (default {time_limit:g})")
         command.add_argument("--record", metavar="FILE.html", help="write a Meshcat replay that opens in a browser")
         command.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
+        command.add_argument("--tables", choices=("easy", "all"), default="easy",
+                             help="easy: table 1's objects (2.i); all: both tables (2.ii, not built yet)")
         command.set_defaults(run=run)
 
     houses = commands.add_parser("houses", help="write random houses (scenario files and pictures)")
@@ -354,6 +408,24 @@ def make_parser() -> argparse.ArgumentParser:
     houses.add_argument("--seed", type=int, default=0, help="the same seed writes the same houses (default 0)")
     houses.add_argument("--out", default="out/houses", help="output folder (default out/houses)")
     houses.set_defaults(run=run_houses)
+
+    sweep = commands.add_parser("sweep", help="run many scenarios x seeds x localisations as tasks on Ray")
+    sweep.add_argument("--scenarios", nargs="+", required=True, metavar="FILE|DIR",
+                       help="scenario files, folders of them (every *.yaml) or scenario names")
+    sweep.add_argument("--seeds", default="0", help="seeds, as 0-9 or 0,3,5-7 (default 0)")
+    sweep.add_argument("--localization", default="gps", help="comma-separated: gps,beacons,beacons-5m (default gps)")
+    sweep.add_argument("--command", dest="command_to_run", choices=("explore", "run"), default="explore",
+                       help="what each run is: explore (1.i-1.iii) or run, the whole mission (default explore)")
+    sweep.add_argument("--tables", choices=("easy", "all"), default="easy", help="for --command run (default easy)")
+    sweep.add_argument("--max-sim-time", type=float, default=None,
+                       help="simulated seconds at most per run (default: the command's, 600 or 1200)")
+    sweep.add_argument("--timeout", type=float, default=None,
+                       help="wall seconds at most per run before it counts as hung (default 2 x max-sim-time + 120)")
+    sweep.add_argument("--workers", type=int, default=None, help="local Ray: runs at once (default: the cores)")
+    sweep.add_argument("--address", default=None, help="a Ray cluster's address (ray://HOST:10001 or auto)")
+    sweep.add_argument("--out", default="out/sweep", help="output folder (default out/sweep)")
+    sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sweep.set_defaults(run=run_sweep)
     return parser
 
 
@@ -377,6 +449,8 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_TERMINATED
     finally:
         signal.signal(signal.SIGTERM, previous)
+    if metrics.get("interrupted"):
+        return EXIT_INTERRUPTED
     if metrics.get("failure") or not metrics.get("finished", True):
         return EXIT_MISSION_FAILED
     return 0

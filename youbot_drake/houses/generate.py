@@ -33,7 +33,7 @@ from youbot_drake.station.scenario import House, RobotStart, Scenario, ScenarioE
 class GeneratorSettings:
     layout: LayoutSettings = LayoutSettings()
     furnish: FurnishSettings = FurnishSettings()
-    # Draws of one house before giving up (measured over 200 houses: 1-6 draws each).
+    # Draws of one house before giving up (measured over 200 houses: 1-8 draws each, most 1).
     attempts: int = 60
     # A beacon counts as on an outer wall within this distance of the floor's edge.
     beacon_on_wall_m: float = 0.2
