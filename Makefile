@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 OUT    ?= out
 
-.PHONY: run test bench diagrams clean
+.PHONY: run test bench sweep diagrams clean
 
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -35,6 +35,12 @@ bench: $(VENV)/.installed
 	$(PY) -m benchmarks.exploration --localization beacons --out $(OUT)/bench
 	$(PY) -m benchmarks.exploration --localization beacons-5m --out $(OUT)/bench
 	$(PY) -m benchmarks.mission --out $(OUT)/bench
+
+## sweep: a small sweep on a local Ray (2 workers): 4 random houses, 1.i gps, seeds 0-1; out/sweep/report.md
+sweep: $(VENV)/.installed
+	$(VENV)/bin/youbot-drake houses --count 4 --seed 0 --out $(OUT)/sweep/houses
+	$(VENV)/bin/youbot-drake sweep --scenarios $(OUT)/sweep/houses --seeds 0-1 --localization gps --command explore \
+		--max-sim-time 400 --workers 2 --out $(OUT)/sweep
 
 ## diagrams: redraw diagrams/ from the built systems
 diagrams: $(VENV)/.installed

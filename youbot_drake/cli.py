@@ -332,7 +332,7 @@ def run_sweep(args) -> dict:
     ran = run_on_ray(specs, out, workers, args.address, progress=not args.no_progress,
                      log=lambda line: print(line, flush=True))
     rows = collect_rows(specs, out)
-    where = f"cluster {args.address}" if args.address else f"local, {workers} workers"
+    where = f"cluster {args.address}" if args.address else f"local, {workers} worker{'s' * (workers > 1)}"
     write_reports(out, rows, {"engine": "ray", "where": where, **ran})
     ok = sum(bool(r["success"]) for r in rows)
     print(f"{ok} of {len(rows)} runs succeeded; wall time {ran['wall_time_s']:.0f} s; wrote {args.out}/summary.csv, "

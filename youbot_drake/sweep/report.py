@@ -166,6 +166,10 @@ def save_report_picture(rows: list[dict], path: Path) -> None:
             for k, d in enumerate(data):
                 ax.scatter(np.full(d.size, k + 1) + np.random.default_rng(k).uniform(-0.12, 0.12, d.size), d, s=8,
                            color="#1971c2", alpha=0.6, zorder=3)
+        else:
+            ax.text(0.5, 0.5, "no run measured this", ha="center", va="center", transform=ax.transAxes, color="grey")
+            ax.set_xticks([])
+            ax.set_yticks([])
         ax.set_title(label)
     fig.suptitle(f"sweep: {len(rows)} runs, {sum(bool(r['success']) for r in rows)} succeeded")
     fig.tight_layout()
