@@ -2,6 +2,7 @@
 resume that skips them, a run past its timeout recorded as a failure)."""
 
 import csv
+import dataclasses as dc
 import json
 import subprocess
 import sys
@@ -9,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from youbot_drake.sweep.engine import run_one, store_result
 from youbot_drake.sweep.plan import PlanError, finished_metrics, parse_seeds, plan_runs, scenario_files
 from youbot_drake.sweep.report import collect_rows, report_markdown, run_success
 
@@ -137,3 +139,15 @@ def test_sweep_mistakes_exit_2_before_any_run(tmp_path):
         assert result.returncode == 2, (extra, result.stderr)
         assert expected in result.stderr and len(result.stderr.strip().splitlines()) == 1, result.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_a_run_the_cli_refuses_is_recorded_with_its_reason_and_tried_again(tmp_path):
+    """run_one, as a Ray task calls it: a scenario without beacons for beacon localisation."""
+    (spec,) = plan_runs([tmp_path / "nob.yaml"], [0], ["beacons"], "explore", "easy", 5.0, 120.0)
+    text = "house: {size_m: 6, walls: [{name: w, center_xy: [0, 2.9], length_m: 6}]}\n"
+    result = run_one(dc.asdict(spec), text)
+    assert result["status"] == "refused" and result["returncode"] == 2 and "house.beacons" in result["reason"]
+    store_result(spec, result, tmp_path / "sweep")
+    (row,) = collect_rows([spec], tmp_path / "sweep")
+    assert (row["status"], row["success"]) == ("refused", False) and "house.beacons" in row["failure"]
+    assert finished_metrics(spec.folder(tmp_path / "sweep")) is None  # so the next sweep tries it again

@@ -1,8 +1,9 @@
 """Running a sweep's runs as Ray tasks: locally on K cores, or on a cluster.
 
-Each run is one Ray task that starts the CLI in a subprocess (`python -m youbot_drake explore
-...`), in a scratch folder of the worker, with the scenario's text handed over with the task:
-a cluster's workers need the package installed, not the driver's files. The subprocess keeps
+Each run is one Ray task that starts the CLI in a subprocess (`python -m
+youbot_drake.sweep.child explore ...`: the CLI, dying with its worker), in a scratch folder of
+the worker, with the scenario's text handed over with the task: a cluster's workers need the
+package installed, not the driver's files. The subprocess keeps
 a crash (a segfault in the physics, a Python error) or a hang away from the worker: a run
 past its timeout is stopped (SIGTERM, then SIGKILL) and recorded as a failure, and so is any
 other exit but 0 and 1. The task returns the run's files; the driver writes them into the
@@ -13,10 +14,8 @@ whole and the next sweep skips it.
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import dataclasses as dc
 import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -30,14 +29,9 @@ from youbot_drake.sweep.plan import RunSpec, finished_metrics
 TAIL_LINES = 20
 # After SIGTERM a run has this long to clean up before SIGKILL.
 TERMINATE_GRACE_S = 10.0
-_PR_SET_PDEATHSIG = 1
-
-
-def _die_with_parent() -> None:
-    """In the run's process (before exec): SIGTERM when the worker that started it dies (Ray
-    kills a cancelled task's worker), so no run outlives its sweep."""
-    with contextlib.suppress(OSError, AttributeError):
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+# Local Ray's shared-memory object store: a run returns its files (well under 1 MB); Ray's
+# default would take 30 % of the machine's memory.
+OBJECT_STORE_BYTES = 256 * 1024**2
 
 
 def _tail(text: str) -> str:
@@ -52,10 +46,11 @@ def run_one(spec: dict, scenario_text: str) -> dict:
         scenario = Path(tmp) / f"{spec.scenario}.yaml"
         scenario.write_text(scenario_text, encoding="utf-8")
         out = Path(tmp) / "out"
-        argv = [sys.executable, "-m", "youbot_drake", *spec.argv(str(scenario), str(out))]
+        # The run dies with this worker (Ray kills a cancelled task's worker): sweep/child.py.
+        argv = [sys.executable, "-m", "youbot_drake.sweep.child", *spec.argv(str(scenario), str(out))]
         start = time.monotonic()
         process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                   start_new_session=True, preexec_fn=_die_with_parent)
+                                   start_new_session=True)
         try:
             stdout, stderr = process.communicate(timeout=spec.timeout_s)
             timed_out = False
@@ -131,7 +126,8 @@ def run_on_ray(specs: list[RunSpec], out: Path, workers: int, address: str | Non
 
     summary["ray_version"] = ray.__version__
     # The runs print nothing through Ray: each one's output is kept in its folder (sweep.log).
-    init = dict(address=address) if address else dict(num_cpus=workers, include_dashboard=False)
+    init = dict(address=address) if address else dict(num_cpus=workers, include_dashboard=False,
+                                                      object_store_memory=OBJECT_STORE_BYTES)
     ray.init(**init, log_to_driver=False, logging_level="ERROR")
     try:
         task = ray.remote(num_cpus=1, max_retries=0)(run_one)
