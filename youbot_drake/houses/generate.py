@@ -33,7 +33,8 @@ from youbot_drake.station.scenario import House, RobotStart, Scenario, ScenarioE
 class GeneratorSettings:
     layout: LayoutSettings = LayoutSettings()
     furnish: FurnishSettings = FurnishSettings()
-    # Draws of one house before giving up (measured over 200 houses: 1-8 draws each, most 1).
+    # Draws of one house before giving up (measured: 192 of the 200 houses of seed 11 took one
+    # draw, 8 two; of 40 houses of seed 0, one took 8).
     attempts: int = 60
     # A beacon counts as on an outer wall within this distance of the floor's edge.
     beacon_on_wall_m: float = 0.2
