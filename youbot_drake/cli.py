@@ -310,7 +310,8 @@ def run_sweep(args) -> dict:
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: expected a whole number >= 1")
     _check_tables(args)
-    max_sim_time = _seconds("--max-sim-time", args.max_sim_time or (600.0 if args.command_to_run == "explore" else 1200.0))
+    default_time = 600.0 if args.command_to_run == "explore" else 1200.0
+    max_sim_time = _seconds("--max-sim-time", default_time if args.max_sim_time is None else args.max_sim_time)
     # A run slower than half real time (a loaded machine runs at 1-6x) is taken as hung.
     timeout = _seconds("--timeout", args.timeout) if args.timeout is not None else 2 * max_sim_time + 120
     try:
@@ -329,8 +330,11 @@ def run_sweep(args) -> dict:
     from youbot_drake.sweep.report import collect_rows, write_reports
 
     workers = args.workers or os.cpu_count() or 1
-    ran = run_on_ray(specs, out, workers, args.address, progress=not args.no_progress,
-                     log=lambda line: print(line, flush=True))
+    try:
+        ran = run_on_ray(specs, out, workers, args.address, progress=not args.no_progress,
+                         log=lambda line: print(line, flush=True))
+    except PlanError as e:
+        raise UsageError(str(e)) from None
     rows = collect_rows(specs, out)
     where = f"cluster {args.address}" if args.address else f"local, {workers} worker{'s' * (workers > 1)}"
     write_reports(out, rows, {"engine": "ray", "where": where, **ran})

@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 from youbot_drake.outputs import staged_folder, write_file, write_metrics
-from youbot_drake.sweep.plan import RunSpec, finished_metrics
+from youbot_drake.sweep.plan import PlanError, RunSpec, finished_metrics
 
 # The last lines of a run's output kept with a failure, to say why.
 TAIL_LINES = 20
@@ -128,7 +128,13 @@ def run_on_ray(specs: list[RunSpec], out: Path, workers: int, address: str | Non
     # The runs print nothing through Ray: each one's output is kept in its folder (sweep.log).
     init = dict(address=address) if address else dict(num_cpus=workers, include_dashboard=False,
                                                       object_store_memory=OBJECT_STORE_BYTES)
-    ray.init(**init, log_to_driver=False, logging_level="ERROR")
+    try:
+        ray.init(**init, log_to_driver=False, logging_level="ERROR")
+    except Exception as e:  # Ray's errors for an address with no cluster vary by version
+        if address:
+            raise PlanError(f"--address {address}: no Ray cluster to connect to there ({type(e).__name__}: "
+                            f"{str(e).strip().splitlines()[0] if str(e).strip() else 'no detail'})") from None
+        raise
     try:
         task = ray.remote(num_cpus=1, max_retries=0)(run_one)
         texts = {f: Path(f).read_text(encoding="utf-8") for f in {s.scenario_file for s in todo}}
