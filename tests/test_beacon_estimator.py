@@ -16,7 +16,7 @@ BEACONS = np.array([[0.0, -7.3, 0.05], [7.3, 0.0, 0.05], [-7.3, 5.0, 0.05]])  # 
 BASE_Z = 0.096
 PERIOD = 0.05
 INPUTS = {"beacons.ranges": 3, "beacons.positions": 9, "compass.yaw": 1, "odometry.pose": 3}
-OUTPUTS = {"pose": 3, "covariance": 9, "trilateration": 2, "tick_seconds": 1}
+OUTPUTS = {"pose": 3, "covariance": 9, "trilateration": 2, "particles": 0, "tick_seconds": 1}  # particles: abstract
 
 
 class Bench:
@@ -67,6 +67,18 @@ def test_ports_are_named_like_the_station_and_outputs_come_from_state_only():
     for i in range(estimator.num_input_ports()):
         for j in range(estimator.num_output_ports()):
             assert not estimator.HasDirectFeedthrough(i, j)
+
+
+def test_the_particles_port_gives_the_cloud_the_pose_is_the_mean_of():
+    bench = Bench()
+    for _ in range(5):
+        bench.step()
+    cloud = bench.output("particles")
+    assert cloud.shape == (ParticleFilterSettings().n_particles, 3)
+    # The pose is the cloud's weighted mean: it lies inside the cloud's extent.
+    pose = bench.output("pose")
+    assert np.all(cloud[:, :2].min(axis=0) <= pose[:2]) and np.all(pose[:2] <= cloud[:, :2].max(axis=0))
+    assert np.linalg.norm(np.median(cloud[:, :2], axis=0) - bench.true[:2]) < 0.1
 
 
 def test_a_robot_standing_still_is_found_from_its_first_readings():

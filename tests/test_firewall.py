@@ -13,7 +13,7 @@ import pytest
 AUTONOMY = Path(__file__).resolve().parents[1] / "youbot_drake" / "autonomy"
 FORBIDDEN = ("youbot_drake.station", "youbot_drake.evaluation", "youbot_drake.runs", "youbot_drake.cli",
              "youbot_drake.scripted", "youbot_drake.visualization", "youbot_drake.pictures",
-             "youbot_drake.diagrams")
+             "youbot_drake.diagrams", "youbot_drake.overlays", "youbot_drake.teleop")
 
 
 def imported_modules(path: Path) -> list[str]:

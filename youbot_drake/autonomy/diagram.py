@@ -116,6 +116,11 @@ def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = M
     if estimator.HasOutputPort("trilateration"):
         builder.ExportOutput(estimator.GetOutputPort("trilateration"), "estimate.trilateration")
     builder.ExportOutput(mapping.GetOutputPort("grid"), "map.grid")
+    # For the harness's views (overlays.py): the planner's path and target, what the mission knows.
+    builder.ExportOutput(planning.GetOutputPort("status"), "planner.status")
+    builder.ExportOutput(mission.GetOutputPort("view"), "mission.view")
+    if estimator.HasOutputPort("particles"):
+        builder.ExportOutput(estimator.GetOutputPort("particles"), "estimate.particles")
     for system in stages[2:]:  # the commands, named like the station's inputs
         for i in range(system.num_output_ports()):
             port = system.get_output_port(i)

@@ -46,6 +46,9 @@ class ExploreOptions:
     progress_every_s: float = 10.0
     record: str | None = None
     meshcat: object = None  # a Meshcat to show the run live (or to record)
+    # With a Meshcat: what the robot thinks (map, estimate, particles, path, ...) drawn beside
+    # the world (overlays.py).
+    overlays: bool = True
     quiet: bool = False
     # The whole mission: after exploring, move the source table's objects to the target table
     # (True, or the mission.manipulate.ManipulationSettings to do it with).
@@ -100,6 +103,10 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
                                                 num_camera_points=camera.depth_width_px * camera.depth_height_px,
                                                 initial_grid=options.initial_grid))
     connect_autonomy(builder, station, autonomy, milestone, manipulation=bool(options.manipulate))
+    if options.meshcat is not None and options.overlays:
+        from youbot_drake.overlays import add_overlays
+
+        add_overlays(builder, options.meshcat, station, autonomy, recording=bool(options.record))
     period = scenario.control_period_s
     true_log = builder.AddSystem(VectorLogSink(3, publish_period=period))
     estimate_log = builder.AddSystem(VectorLogSink(3, publish_period=period))

@@ -124,8 +124,9 @@ class BeaconEstimate:
 
 class BeaconPoseEstimator(LeafSystem):
     """Inputs `beacons.ranges` [n] (NaN = not heard), `beacons.positions` [3 n], `compass.yaw`
-    [1], `odometry.pose` [3]. Outputs `pose` [x, y, yaw], `covariance` [9] (3 x 3 row-major)
-    and `trilateration` [x, y] (NaN when fewer than 3 beacons are heard)."""
+    [1], `odometry.pose` [3]. Outputs `pose` [x, y, yaw], `covariance` [9] (3 x 3 row-major),
+    `trilateration` [x, y] (NaN when fewer than 3 beacons are heard) and `particles` (an (N, 3)
+    array of the cloud's x, y, yaw; empty until the filter starts), for the harness's views."""
 
     def __init__(self, period_s: float, settings: ParticleFilterSettings = ParticleFilterSettings(),
                  max_range_m: float = math.inf, seed: int = 0, num_beacons: int = 3,
@@ -152,6 +153,9 @@ class BeaconPoseEstimator(LeafSystem):
         for name, size, field in (("pose", 3, "pose"), ("covariance", 9, "covariance"),
                                   ("trilateration", 2, "trilateration")):
             self.DeclareVectorOutputPort(name, size, self._output(field), prerequisites_of_calc=ticket)
+        # Computed only when read (a view reads it a few times a second), not copied every tick.
+        self.DeclareAbstractOutputPort("particles", lambda: AbstractValue.Make(np.zeros((0, 3))),
+                                       self._particles, prerequisites_of_calc=ticket)
 
     def _readings(self, context):
         return (self._ranges.Eval(context), self._positions.Eval(context).reshape(-1, 3),
@@ -226,6 +230,10 @@ class BeaconPoseEstimator(LeafSystem):
         estimate.covariance = covariance.ravel()
         fix = trilaterate(ranges, beacons, BASE_HEIGHT_M, range_std_m=self._settings.beacon_noise_std_m)
         estimate.trilateration = np.full(2, np.nan) if fix is None else fix.xy
+
+    def _particles(self, context, output):
+        pf = context.get_abstract_state(self._estimate).get_value().filter
+        output.set_value(np.column_stack([pf.xy, pf.yaw]) if pf.initialized else np.zeros((0, 3)))
 
     def _output(self, field: str):
         def calc(context, output):

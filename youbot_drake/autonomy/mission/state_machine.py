@@ -51,6 +51,19 @@ class Readings:
     capture_count: float = 0.0
 
 
+@dc.dataclass(frozen=True)
+class MissionView:
+    """What the mission knows, for the harness's views: the phase, the tables found (their
+    perception.tables.TableSighting), their roles (table index -> "target" | "spread" |
+    "packed") and the source table's objects (perception.objects.ObjectEstimate; placed ones
+    left out)."""
+
+    phase: str
+    tables: tuple = ()
+    roles: tuple = ()  # (table index, role) pairs
+    objects: tuple = ()
+
+
 class Mission:
     """The phase, the phases' memory, the requests to the planner and the grasp controller and
     the camera's command, and a log of phase changes."""
@@ -82,6 +95,13 @@ class Mission:
         self.grasp_request = GraspRequest(self.grasp_request.id + 1, kind, _as_tuple(base_pose), _as_tuple(target_xyz),
                                           **request)
         return self.grasp_request.id
+
+    def view(self) -> MissionView:
+        m = self.manipulation
+        if m is None:
+            return MissionView(self.phase)
+        return MissionView(self.phase, tuple(m.tables), tuple(sorted(m.roles.items())),
+                           tuple(o for o in m.objects if o is not None))
 
     def stop(self) -> None:
         if self.goal.kind != "stop":
@@ -125,13 +145,14 @@ def _as_tuple(values):
 
 class MissionStateMachine(LeafSystem):
     """Inputs `pose` [x, y, yaw], `covariance` [9], `grid` (the mapper's) and `status` (the
-    planner's PlannerStatus). Output `goal` (a PlannerGoal, for the planner).
+    planner's PlannerStatus). Outputs `goal` (a PlannerGoal, for the planner) and `view` (a
+MissionView, for the harness's views; computed from the state when read).
 
     With `manipulation` (a mission.manipulate.Tools), also inputs `grasp_status` (the grasp
     controller's GraspStatus), `youbot.camera_yaw_measured` [1], `camera.points` [3 N],
     `camera.capture_count` [1], and outputs `grasp_request` (a GraspRequest),
     `youbot.camera_yaw_command` [1], `camera.view_angle` [1], `camera.capture` [1]. Every output
-    is a copy of its state."""
+    but `view` is a copy of its state."""
 
     def __init__(self, period_s: float, localize: LocalizeSettings = LocalizeSettings(),
                  manipulation: Tools | None = None, num_camera_points: int = 32 * 32):
@@ -148,6 +169,9 @@ class MissionStateMachine(LeafSystem):
         self._timer = ticks.TickTimer(self)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, ticks.DECISION_S, self._update)
         self.DeclareStateOutputPort("goal", self._goal)
+        self.DeclareAbstractOutputPort("view", lambda: AbstractValue.Make(MissionView(INITIAL_PHASE)),
+                                       lambda context, output: output.set_value(self.mission(context).view()),
+                                       prerequisites_of_calc={self.abstract_state_ticket(self._mission)})
         self._encoders = []
         if manipulation is None:
             return
