@@ -41,6 +41,8 @@ EXIT_TERMINATED = 143  # 128 + SIGTERM
 # finder need a few cells across the 0.8 m doorways and tables, and a finer map than 2 cm
 # costs memory for nothing.
 MAP_RESOLUTION_RANGE_M = (0.02, 0.1)
+MESHCAT_HELP = ("show the run live in Meshcat, with a pause button and a real-time-rate slider; at the end the "
+                "server stays up until Ctrl-C (only when run from a terminal)")
 
 
 class UsageError(Exception):
@@ -125,7 +127,7 @@ def run_sim(args) -> dict:
     from youbot_drake.scripted import scripted_motion
     from youbot_drake.station.simulation import StationSimulation
     from youbot_drake.station.station import make_station
-    from youbot_drake.visualization import Replay, make_meshcat
+    from youbot_drake.visualization import InteractiveControls, Panel, Replay, keep_serving, make_meshcat
 
     meshcat = make_meshcat() if (args.meshcat or record) else None
     if args.meshcat:
@@ -137,8 +139,11 @@ def run_sim(args) -> dict:
     builder.Connect(station.GetOutputPort("ground_truth.youbot_pose"), pose_log.get_input_port())
     sim = StationSimulation(builder.Build(), station, scenario)
     replay = Replay(station, meshcat) if record else None
+    controls = InteractiveControls(Panel(meshcat)) if args.meshcat else None
 
     def on_step(sim):
+        if controls is not None:
+            controls.on_step(sim)
         drive, arm, gripper = scripted_motion(sim.time)
         for port, value in (("drive_command", drive), ("arm_command", arm), ("gripper_command", [gripper])):
             station.GetInputPort(f"youbot.{port}").FixValue(sim.station_context, value)
@@ -166,6 +171,8 @@ def run_sim(args) -> dict:
     if replay is not None:
         write_file(record, replay.write)
         print(f"wrote {args.record} (open it in a browser)")
+    if args.meshcat:
+        keep_serving(meshcat)
     return metrics
 
 
@@ -210,7 +217,7 @@ def run_explore(args, manipulate: bool = False) -> dict:
     seed = scenario.seed if args.seed is None else args.seed
 
     from youbot_drake.runs.explore import ExploreOptions, run_exploration
-    from youbot_drake.visualization import make_meshcat
+    from youbot_drake.visualization import keep_serving, make_meshcat
 
     meshcat = make_meshcat() if (args.meshcat or record) else None
     if args.meshcat:
@@ -220,7 +227,7 @@ def run_explore(args, manipulate: bool = False) -> dict:
           f"seed {seed}", flush=True)
     options = ExploreOptions(localization=args.localization, seed=seed, max_sim_time_s=max_sim_time,
                              record=str(record) if record else None, meshcat=meshcat, manipulate=manipulate,
-                             initial_grid=initial_grid)
+                             initial_grid=initial_grid, interactive=args.meshcat)
     metrics = run_exploration(scenario, out, options)
     files = ["metrics.json", "map.png", *(["tables.png"] if manipulate else []), "map.pgm", "map.yaml"]
     if record is not None:
@@ -245,6 +252,8 @@ def run_explore(args, manipulate: bool = False) -> dict:
         task = "the mission" if manipulate else "exploring"
         print(f"youbot-drake {args.command}: {task} did not finish within --max-sim-time {max_sim_time:g} s",
               file=sys.stderr)
+    if args.meshcat:
+        keep_serving(meshcat)
     return metrics
 
 
@@ -295,7 +304,7 @@ def make_parser() -> argparse.ArgumentParser:
     sim.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
     sim.add_argument("--out", default="out/sim", help="output folder (default out/sim)")
     sim.add_argument("--record", metavar="FILE.html", help="write a Meshcat replay that opens in a browser")
-    sim.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
+    sim.add_argument("--meshcat", action="store_true", help=MESHCAT_HELP)
     sim.set_defaults(run=run_sim)
 
     explore = commands.add_parser("explore", help="explore and map the house on its own")
@@ -308,7 +317,7 @@ def make_parser() -> argparse.ArgumentParser:
                          help="seeds the sensors' noise (default: the scenario's seed, 0 if it has none)")
     explore.add_argument("--max-sim-time", type=float, default=600.0, help="simulated seconds at most (default 600)")
     explore.add_argument("--record", metavar="FILE.html", help="write a Meshcat replay that opens in a browser")
-    explore.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
+    explore.add_argument("--meshcat", action="store_true", help=MESHCAT_HELP)
     explore.set_defaults(run=run_explore)
 
     for name, run, text, localization, time_limit in (
@@ -328,7 +337,7 @@ def make_parser() -> argparse.ArgumentParser:
         command.add_argument("--max-sim-time", type=float, default=time_limit,
                              help=f"simulated seconds at most (default {time_limit:g})")
         command.add_argument("--record", metavar="FILE.html", help="write a Meshcat replay that opens in a browser")
-        command.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
+        command.add_argument("--meshcat", action="store_true", help=MESHCAT_HELP)
         command.set_defaults(run=run)
     return parser
 

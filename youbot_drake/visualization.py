@@ -1,7 +1,11 @@
-"""Meshcat: the live view and the recorded replay (one self-contained HTML file)."""
+"""Meshcat: the live view, its controls (pause, real-time rate) and the recorded replay
+(one self-contained HTML file). What the robot thinks is drawn beside the world by
+overlays.py."""
 
 from __future__ import annotations
 
+import sys
+import time
 from pathlib import Path
 
 from pydrake.geometry import Meshcat, MeshcatParams, MeshcatVisualizer
@@ -40,3 +44,87 @@ class Replay:
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(self._meshcat.StaticHtml())
         return path
+
+
+class Panel:
+    """Meshcat's control panel as the harness reads it: buttons (with their keys) by their
+    click counts, sliders by their values. `press(name)` counts a click as the browser's would
+    (for scripts and tests: Meshcat has no public way to click a button from Python)."""
+
+    def __init__(self, meshcat: Meshcat):
+        self.meshcat = meshcat
+        self._pressed: dict[str, int] = {}
+
+    def add_button(self, name: str, keycode: str = "") -> None:
+        self.meshcat.AddButton(name, keycode)
+        self._pressed[name] = 0
+
+    def add_slider(self, name: str, low: float, high: float, step: float, value: float) -> float:
+        return self.meshcat.AddSlider(name, low, high, step, value)
+
+    def press(self, name: str, times: int = 1) -> None:
+        self._pressed[name] += times
+
+    def clicks(self, name: str) -> int:
+        return self.meshcat.GetButtonClicks(name) + self._pressed[name]
+
+    def value(self, name: str) -> float:
+        return self.meshcat.GetSliderValue(name)
+
+    def remove(self, *names: str) -> None:
+        for name in names:
+            if name in self._pressed:
+                self.meshcat.DeleteButton(name, strict=False)
+                del self._pressed[name]
+            else:
+                self.meshcat.DeleteSlider(name, strict=False)
+
+
+PAUSE_BUTTON = "Pause / resume (space)"
+RATE_SLIDER = "Real-time rate (0: as fast as it goes)"
+
+
+class InteractiveControls:
+    """A pause/resume button and a real-time-rate slider in Meshcat's control panel, for a
+    live run: `on_step(sim)` (a StationSimulation's hook, called every control period) holds
+    the run while it is paused and paces it at the slider's rate."""
+
+    def __init__(self, panel: Panel, max_rate: float = 4.0):
+        self.panel = panel
+        panel.add_button(PAUSE_BUTTON, "Space")
+        panel.add_slider(RATE_SLIDER, 0.0, max_rate, 0.1, 0.0)
+        self._rate = 0.0
+
+    def paused(self) -> bool:
+        """An odd number of clicks so far: paused."""
+        return self.panel.clicks(PAUSE_BUTTON) % 2 == 1
+
+    def on_step(self, sim) -> None:
+        if self.paused():
+            while self.paused():
+                time.sleep(0.05)
+            sim.simulator.ResetStatistics()  # pace from now, not from before the pause
+        rate = self.panel.value(RATE_SLIDER)
+        if rate != self._rate:
+            self._rate = rate
+            sim.simulator.set_target_realtime_rate(rate)
+            sim.simulator.ResetStatistics()
+
+    def close(self) -> None:
+        self.panel.remove(PAUSE_BUTTON, RATE_SLIDER)
+
+
+def keep_serving(meshcat: Meshcat, stdin=None) -> bool:
+    """After a live run: keeps the Meshcat server up until Ctrl-C, so a person can look
+    around, if there is a terminal to press it in (never waits without one). Returns whether
+    it waited."""
+    stdin = sys.stdin if stdin is None else stdin
+    if not stdin.isatty():
+        return False
+    print(f"Meshcat is still at {meshcat.web_url()}: press Ctrl-C to quit", flush=True)
+    try:
+        while True:
+            time.sleep(0.2)
+    except KeyboardInterrupt:
+        print("", flush=True)
+    return True

@@ -49,6 +49,8 @@ class ExploreOptions:
     # With a Meshcat: what the robot thinks (map, estimate, particles, path, ...) drawn beside
     # the world (overlays.py).
     overlays: bool = True
+    # With a Meshcat: a pause/resume button and a real-time-rate slider (visualization.py).
+    interactive: bool = False
     quiet: bool = False
     # The whole mission: after exploring, move the source table's objects to the target table
     # (True, or the mission.manipulate.ManipulationSettings to do it with).
@@ -140,8 +142,16 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
     def grid():
         return autonomy.GetOutputPort("map.grid").Eval(autonomy_context)
 
+    controls = None
+    if options.meshcat is not None and options.interactive:
+        from youbot_drake.visualization import InteractiveControls, Panel
+
+        controls = InteractiveControls(Panel(options.meshcat))
+
     def on_step(sim):
         contacts.update(contact_port.Eval(sim.station_context), sim.time)
+        if controls is not None:
+            controls.on_step(sim)
 
     wall_start = time.perf_counter()
     next_report = options.progress_every_s
@@ -158,6 +168,8 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
         if mission.finished:
             break
     wall = time.perf_counter() - wall_start
+    if controls is not None:
+        controls.close()
 
     mission = mission_system.mission(mission_context)
     explorer = planner_system.navigation(planner_context).explorer
