@@ -9,6 +9,8 @@ Commands:
   run      the whole mission (2.i): explore, find the tables and the target table, move the
            easy table's objects onto it; writes the same files and tables.png.
   manipulate  the mission from a map saved by `explore` (--map DIR): tables and objects only.
+  teleop   drive the youBot by hand in Meshcat (keys, arm sliders, gripper buttons) while
+           the GPS milestone's estimator and mapper build the map live; until Ctrl-C.
 
 Exit codes: 0 the run finished; 1 the mission failed (the robot gave up, or --max-sim-time
 came first): the outputs are written and one line on stderr says why; 2 a user's mistake (a
@@ -288,6 +290,24 @@ def run_manipulate(args) -> dict:
     return run_explore(args, manipulate=True)
 
 
+def run_teleop(args) -> dict:
+    scenario = load_scenario(args.scenario)
+    _check_for_mission(args, scenario, "gps")
+    if args.duration is not None:
+        _seconds("--duration", args.duration)
+
+    from youbot_drake.teleop import bindings, run_teleop as teleop
+    from youbot_drake.visualization import make_meshcat
+
+    meshcat = make_meshcat()
+    print(f"Meshcat: {meshcat.web_url()}", flush=True)
+    print(bindings(), flush=True)
+    print("Ctrl-C to quit" if args.duration is None else f"for {args.duration:g} s simulated", flush=True)
+    simulated = teleop(scenario, meshcat, duration_s=args.duration)
+    print(f"teleop: {simulated:.1f} s driven", flush=True)
+    return {}
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse's mistakes in one line, like the others (its default prints the usage too)."""
 
@@ -339,6 +359,13 @@ def make_parser() -> argparse.ArgumentParser:
         command.add_argument("--record", metavar="FILE.html", help="write a Meshcat replay that opens in a browser")
         command.add_argument("--meshcat", action="store_true", help=MESHCAT_HELP)
         command.set_defaults(run=run)
+
+    teleop = commands.add_parser("teleop", help="drive the youBot by hand in Meshcat; the map builds as you drive")
+    teleop.add_argument("--scenario", default="house_2022",
+                        help=f"a scenario name ({', '.join(available_scenarios())}) or a YAML file")
+    teleop.add_argument("--duration", type=float, default=None,
+                        help="simulated seconds, then stop (default: until Ctrl-C)")
+    teleop.set_defaults(run=run_teleop)
     return parser
 
 
