@@ -41,7 +41,7 @@ def test_every_layer_is_under_autonomy_after_a_short_run(short_run):
     for name in LAYERS:
         assert meshcat.HasPath(f"/autonomy/{name}"), name
     # Drawn, not only declared: the layers that have something to show after 4 s of exploring.
-    for name in ("map", "particles", "path", "goal", "lidar"):
+    for name in ("map", "particles", "path", "goal", "lidar", "phase"):
         assert meshcat.HasPath(f"/autonomy/{name}/now"), name
     for name in ("estimate", "truth"):
         assert meshcat.HasPath(f"/autonomy/{name}/marker/disc"), name

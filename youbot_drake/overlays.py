@@ -16,7 +16,9 @@ control panel:
 - `tables` and `objects`: the tables found, coloured by role (target green, spread orange,
   packed red, unknown grey), and the objects clustered on the source table, as transparent
   boxes and cylinders;
-- the phase, as the label of a button in the control panel ("phase: explore").
+- `phase`: the mission's phase, as a label lying on the floor south of the map (seen from the
+  overview camera; a replay has it too), and as the label of a button in the control panel
+  ("phase: explore").
 
 It draws from periodic publish events, the map once a second and the rest a few times a
 second, so the plant's steps never call into Python. The autonomy itself draws nothing.
@@ -34,7 +36,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from PIL import Image
+from PIL import Image, ImageDraw, ImageFont
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import Box, Cylinder, Mesh, Rgba, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
@@ -48,7 +50,7 @@ from youbot_drake.autonomy.perception.tables import TABLE_HEIGHT_M
 from youbot_drake.autonomy.planning.planner import PlannerStatus
 
 ROOT = "/autonomy"
-LAYERS = ("map", "estimate", "truth", "particles", "path", "goal", "lidar", "tables", "objects")
+LAYERS = ("map", "estimate", "truth", "particles", "path", "goal", "lidar", "tables", "objects", "phase")
 # The map's colours (RGB): free, occupied, unknown.
 FREE_RGB = (150, 200, 255)
 OCCUPIED_RGB = (20, 40, 120)
@@ -71,6 +73,9 @@ class OverlaySettings:
     map_z_m: float = 0.005   # just above the floor
     lidar_z_m: float = 0.2
     particles_z_m: float = 0.12
+    # The phase's label: its width (m) and its gap south of the map (m).
+    label_width_m: float = 6.0
+    label_gap_m: float = 0.3
 
 
 # A replay keeps every drawing (about 1.6 kB each besides its points, measured): fewer and
@@ -90,6 +95,13 @@ def map_image(grid) -> Image.Image:
     classes[grid.occupied()] = 2
     image = Image.fromarray(classes[::-1], mode="P")  # row 0 of the grid is its south edge
     image.putpalette([c for rgb in MAP_PALETTE for c in rgb])
+    return image
+
+
+def label_image(text: str) -> Image.Image:
+    """Dark text on white, an image 8 times as wide as high, for a label on the floor."""
+    image = Image.new("RGB", (640, 80), (255, 255, 255))
+    ImageDraw.Draw(image).text((12, 10), text, font=ImageFont.load_default(size=48), fill=(20, 20, 20))
     return image
 
 
@@ -188,6 +200,7 @@ class AutonomyOverlay(LeafSystem):
         self._phase_button = None
         self._scratch = tempfile.TemporaryDirectory(prefix="youbot-overlay-")
         self._images = 0
+        self._map_corner_xy = None  # the map's south-west corner and size (m), once drawn
         self._markers_drawn = False
         # After the stages of a control period have ticked (ticks.py), so each view is fresh.
         offset = ticks.ACTION_S + 0.0005
@@ -216,17 +229,25 @@ class AutonomyOverlay(LeafSystem):
         layer.draw(context.get_time(), classes, lambda path: self._set_image(path, grid, image))
 
     def _set_image(self, path: str, grid, image: Image.Image) -> None:
-        """A square on the floor where the grid lies, textured with its image (an OBJ with its
-        material and PNG, which Meshcat sends to the browser and keeps in a replay)."""
-        stem = Path(self._scratch.name) / f"map{self._images}"
+        """A square on the floor where the grid lies, textured with its image."""
+        (x0, y0), size = grid.lower_left_xy, grid.settings.size_m
+        self._map_corner_xy = (x0, y0, size)
+        self._textured_quad(path, image, (x0, y0), (x0 + size, y0 + size), self._settings.map_z_m, 0.85)
+
+    def _textured_quad(self, path: str, image: Image.Image, low_xy, high_xy, z: float, opacity: float) -> None:
+        """A rectangle on the floor from low_xy to high_xy at height z, textured with image (top
+        edge north): an OBJ with its material and PNG, which Meshcat sends to the browser and
+        keeps in a replay."""
+        stem = Path(self._scratch.name) / f"image{self._images}"
         self._images += 1
         image.save(stem.with_suffix(".png"), optimize=True)
-        stem.with_suffix(".mtl").write_text(f"newmtl map\nKa 1 1 1\nKd 1 1 1\nd 0.85\nmap_Kd {stem.name}.png\n")
-        (x0, y0), size, z = grid.lower_left_xy, grid.settings.size_m, self._settings.map_z_m
-        corners = [(x0, y0), (x0 + size, y0), (x0 + size, y0 + size), (x0, y0 + size)]
+        stem.with_suffix(".mtl").write_text(f"newmtl image\nKa 1 1 1\nKd 1 1 1\nd {opacity}\n"
+                                            f"map_Kd {stem.name}.png\n")
+        (x0, y0), (x1, y1) = low_xy, high_xy
+        corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
         stem.with_suffix(".obj").write_text(
             f"mtllib {stem.name}.mtl\n" + "".join(f"v {x} {y} {z}\n" for x, y in corners)
-            + "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 0 1\nusemtl map\nf 1/1/1 2/2/1 3/3/1\nf 1/1/1 3/3/1 4/4/1\n")
+            + "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 0 1\nusemtl image\nf 1/1/1 2/2/1 3/3/1\nf 1/1/1 3/3/1 4/4/1\n")
         self._meshcat.SetObject(path, Mesh(str(stem.with_suffix(".obj"))))
         for suffix in (".obj", ".mtl", ".png"):
             stem.with_suffix(suffix).unlink()
@@ -312,7 +333,7 @@ class AutonomyOverlay(LeafSystem):
             self._layers["objects"].draw(t, objects, lambda path: self._objects(path, objects))
         else:
             self._layers["objects"].clear(t)
-        self._show_phase(view.phase)
+        self._show_phase(t, view.phase)
 
     def _tables(self, path: str, tables) -> None:
         for i, (x, y, radius, role) in enumerate(tables):
@@ -326,9 +347,17 @@ class AutonomyOverlay(LeafSystem):
             self._meshcat.SetObject(f"{path}/object{i}", shape, rgba)
             self._meshcat.SetTransform(f"{path}/object{i}", RigidTransform(RotationMatrix.MakeZRotation(yaw), [x, y, z]))
 
-    def _show_phase(self, phase: str) -> None:
-        """The phase as a button's label (a button is what Meshcat's panel shows as text)."""
+    def _show_phase(self, t: float, phase: str) -> None:
+        """The phase as a label on the floor south of the map, and as a button's label (a
+        button is what Meshcat's panel shows as text)."""
         label = f"phase: {phase}"
+        if self._map_corner_xy is not None:
+            x0, y0, size = self._map_corner_xy
+            s = self._settings
+            low = (x0 + size / 2 - s.label_width_m / 2, y0 - s.label_gap_m - s.label_width_m / 8)
+            high = (x0 + size / 2 + s.label_width_m / 2, y0 - s.label_gap_m)
+            self._layers["phase"].draw(t, label, lambda path: self._textured_quad(path, label_image(label), low, high,
+                                                                                  s.map_z_m, 1.0))
         if label == self._phase_button:
             return
         if self._phase_button is not None:
