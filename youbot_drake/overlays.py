@@ -266,8 +266,11 @@ class AutonomyOverlay(LeafSystem):
                 continue
             x, y, yaw = self._eval(port, context)
             if np.all(np.isfinite([x, y, yaw])):
-                self._meshcat.SetTransform(f"{ROOT}/{name}/marker", RigidTransform(RotationMatrix.MakeZRotation(yaw),
-                                                                                  [x, y, 0.0]), t)
+                X = RigidTransform(RotationMatrix.MakeZRotation(yaw), [x, y, 0.0])
+                # Live too while recording (a replay's recording leaves the live view alone).
+                self._meshcat.SetTransform(f"{ROOT}/{name}/marker", X)
+                if self._recording:
+                    self._meshcat.SetTransform(f"{ROOT}/{name}/marker", X, t)
 
     def _pose_marker(self, path: str, rgba: Rgba) -> None:
         self._meshcat.SetObject(f"{path}/disc", Cylinder(0.12, 0.02), rgba)
