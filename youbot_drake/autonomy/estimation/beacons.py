@@ -150,9 +150,11 @@ class BeaconPoseEstimator(LeafSystem):
         self.DeclareInitializationUnrestrictedUpdateEvent(self._start)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, ticks.ESTIMATOR_S, self._update)
         ticket = {self.abstract_state_ticket(self._estimate)}
-        for name, size, field in (("pose", 3, "pose"), ("covariance", 9, "covariance"),
-                                  ("trilateration", 2, "trilateration")):
-            self.DeclareVectorOutputPort(name, size, self._output(field), prerequisites_of_calc=ticket)
+        # The estimate's outputs, copies of numeric state written at each update.
+        self._outputs = {field: self.DeclareDiscreteState(getattr(model, field))
+                         for field in ("pose", "covariance", "trilateration")}
+        for field, index in self._outputs.items():
+            self.DeclareStateOutputPort(field, index)
         # Computed only when read (a view reads it a few times a second), not copied every tick.
         self.DeclareAbstractOutputPort("particles", lambda: AbstractValue.Make(np.zeros((0, 3))),
                                        self._particles, prerequisites_of_calc=ticket)
@@ -167,7 +169,7 @@ class BeaconPoseEstimator(LeafSystem):
         estimate.last_odometry = odometry
         if np.isfinite(ranges).any():
             estimate.filter.initialize(ranges, beacons, yaw)
-            self._publish(estimate, ranges, beacons)
+            self._publish(estimate, ranges, beacons, state)
 
     def _update(self, context, state):
         start = time.perf_counter()
@@ -182,7 +184,7 @@ class BeaconPoseEstimator(LeafSystem):
         else:
             pf.initialize(ranges, beacons, yaw)
         estimate.last_odometry = odometry
-        self._publish(estimate, ranges, beacons)
+        self._publish(estimate, ranges, beacons, state)
         if self._scan_matching is not None and pf.initialized:
             self._draw(context, estimate)
         self._timer.record(state, start)
@@ -224,18 +226,15 @@ class BeaconPoseEstimator(LeafSystem):
         estimate.reference.writable().update_scan(sensor_pose(estimate.pose), angles, ranges, hit > 0.5,
                                                   s.field.range_max_m)
 
-    def _publish(self, estimate: BeaconEstimate, ranges, beacons):
+    def _publish(self, estimate: BeaconEstimate, ranges, beacons, state):
         xy, yaw, covariance = estimate.filter.estimate()
         estimate.pose = np.array([xy[0], xy[1], yaw])
         estimate.covariance = covariance.ravel()
         fix = trilaterate(ranges, beacons, BASE_HEIGHT_M, range_std_m=self._settings.beacon_noise_std_m)
         estimate.trilateration = np.full(2, np.nan) if fix is None else fix.xy
+        for field, index in self._outputs.items():
+            state.get_mutable_discrete_state(index).SetFromVector(getattr(estimate, field))
 
     def _particles(self, context, output):
         pf = context.get_abstract_state(self._estimate).get_value().filter
         output.set_value(np.column_stack([pf.xy, pf.yaw]) if pf.initialized else np.zeros((0, 3)))
-
-    def _output(self, field: str):
-        def calc(context, output):
-            output.SetFromVector(getattr(context.get_abstract_state(self._estimate).get_value(), field))
-        return calc
