@@ -10,7 +10,7 @@ from youbot_drake.autonomy.mission.base_poses import footprint_clearance_m
 from youbot_drake.autonomy.mission.shots import sweep
 from youbot_drake.autonomy.planning.goto import GoTo, GoToSettings
 from youbot_drake.planar import rotate, wrap_angle
-from synthetic_maps import TABLE_XY, room_with_table
+from synthetic_maps import room_with_table
 
 
 def drive(goto: GoTo, grid, pose, dt=0.05, max_s=120.0):

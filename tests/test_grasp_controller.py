@@ -12,17 +12,14 @@ import math
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
 
 from youbot_drake import planar, scripted, ticks
 from youbot_drake import youbot_model as ym
 from youbot_drake.autonomy.manipulation.base_placement import approach_yaw, base_pose_beside, place_spots
 from youbot_drake.autonomy.manipulation.grasp_controller import GraspController, GraspRequest, GraspSettings
-from youbot_drake.autonomy.manipulation.kinematics import YoubotKinematics, world_from_base
+from youbot_drake.autonomy.manipulation.kinematics import world_from_base
 from youbot_drake.autonomy.manipulation.pick_and_place import carry_configuration, plan_pick, plan_place
 from youbot_drake.station.scenario import load_scenario
-from youbot_drake.station.simulation import StationSimulation
-from youbot_drake.station.station import make_station
 
 PERIOD_S = 0.05
 TABLE_TOP_Z = 0.185
@@ -321,14 +318,7 @@ def test_a_malformed_request_is_refused_naming_the_field(house, changes, match):
 def test_in_the_station_it_picks_a_box_and_lifts_it_off_the_table(house):
     scenario = load_scenario("house_2022")
     scripted.stand_beside(scenario, "redRectangle")
-    builder = DiagramBuilder()
-    station = builder.AddSystem(make_station(scenario))
-    controller = builder.AddSystem(GraspController(scenario.control_period_s, YoubotKinematics()))
-    for name in ("youbot.arm_position_measured", "youbot.gripper_opening_measured"):
-        builder.Connect(station.GetOutputPort(name), controller.GetInputPort(name))
-    for name in ("youbot.arm_command", "youbot.gripper_command"):
-        builder.Connect(controller.GetOutputPort(name), station.GetInputPort(name))
-    sim = StationSimulation(builder.Build(), station, scenario)
+    sim, station, controller = scripted.arm_scene(scenario)
     controller_context = controller.GetMyMutableContextFromRoot(sim.context)
     pose = station.GetOutputPort("ground_truth.youbot_pose").Eval(sim.station_context).copy()
     request = dc.replace(pick_request(house), base_pose=tuple(pose))

@@ -11,7 +11,6 @@ import math
 
 import numpy as np
 import pytest
-from pydrake.systems.framework import DiagramBuilder
 
 from youbot_drake import scripted, ticks
 from youbot_drake import youbot_model as ym
@@ -22,8 +21,8 @@ from youbot_drake.autonomy.manipulation.base_placement import (
     base_pose_beside,
     place_spots,
 )
-from youbot_drake.autonomy.manipulation.grasp_controller import GraspController, GraspRequest, GraspSettings
-from youbot_drake.autonomy.manipulation.kinematics import IkFailure, YoubotKinematics, world_from_base
+from youbot_drake.autonomy.manipulation.grasp_controller import GraspRequest, GraspSettings
+from youbot_drake.autonomy.manipulation.kinematics import IkFailure, world_from_base
 from youbot_drake.autonomy.manipulation.pick_and_place import (
     HELD_MIN_OPENING_M,
     carry_configuration,
@@ -32,7 +31,6 @@ from youbot_drake.autonomy.manipulation.pick_and_place import (
     plan_place,
 )
 from youbot_drake.station.scenario import load_scenario
-from youbot_drake.station.simulation import StationSimulation
 from youbot_drake.station.station import make_station
 
 TABLE_TOP_Z = 0.185
@@ -398,14 +396,7 @@ class PickRun:
     def __init__(self, name="redRectangle"):
         scenario = load_scenario("house_2022")
         scripted.stand_beside(scenario, name)
-        builder = DiagramBuilder()
-        station = builder.AddSystem(make_station(scenario))
-        controller = builder.AddSystem(GraspController(scenario.control_period_s, YoubotKinematics()))
-        for port in ("youbot.arm_position_measured", "youbot.gripper_opening_measured"):
-            builder.Connect(station.GetOutputPort(port), controller.GetInputPort(port))
-        for port in ("youbot.arm_command", "youbot.gripper_command"):
-            builder.Connect(controller.GetOutputPort(port), station.GetInputPort(port))
-        sim = StationSimulation(builder.Build(), station, scenario)
+        sim, station, controller = scripted.arm_scene(scenario)
         self.sim, self.station, self.period_s = sim, station, scenario.control_period_s
         self.body = sim.plant.GetBodyByName(name)
         self.tip = sim.plant.GetFrameByName(ym.GRIPPER_TIP_FRAME)

@@ -175,31 +175,39 @@ def _bodies_in_contact(plant, contact_results, inspector):
     return pairs
 
 
+def arm_scene(scenario, meshcat=None, sleep_objects: bool = True, kinematics: YoubotKinematics | None = None):
+    """The station with a GraspController (on `kinematics`, or its own) on its arm and gripper,
+    its request input left free for the caller to fix: (StationSimulation, station, controller)."""
+    from pydrake.systems.framework import DiagramBuilder
+
+    from youbot_drake.station.simulation import StationSimulation
+    from youbot_drake.station.station import make_station
+
+    builder = DiagramBuilder()
+    station = builder.AddSystem(make_station(scenario, meshcat=meshcat))
+    controller = builder.AddNamedSystem("grasp_controller",
+                                        GraspController(scenario.control_period_s, kinematics or YoubotKinematics()))
+    for name in ("youbot.arm_position_measured", "youbot.gripper_opening_measured"):
+        builder.Connect(station.GetOutputPort(name), controller.GetInputPort(name))
+    for name in ("youbot.arm_command", "youbot.gripper_command"):
+        builder.Connect(controller.GetOutputPort(name), station.GetInputPort(name))
+    return StationSimulation(builder.Build(), station, scenario, sleep_objects=sleep_objects), station, controller
+
+
 def run_grasp(object_name: str, scenario=None, time_step_s: float | None = None,
               sleep_objects: bool = True, meshcat=None, hold_s: float = 5.0, max_pick_s: float = 30.0) -> GraspRecord:
     """Builds a station with the robot standing beside the object's table (house_2022 by
     default) and a GraspController on its arm and gripper, asks the controller to pick
     `object_name`, holds it `hold_s` in the carry pose once held, and records it all.
     Raises RuntimeError if the pick ends otherwise than "held" or takes over `max_pick_s`."""
-    from pydrake.systems.framework import DiagramBuilder
-
     from youbot_drake.station.scenario import load_scenario
-    from youbot_drake.station.simulation import StationSimulation
-    from youbot_drake.station.station import make_station
 
     scenario = scenario or load_scenario("house_2022")
     if time_step_s:
         scenario.plant_config.time_step = time_step_s
     base = stand_beside(scenario, object_name)
-    builder = DiagramBuilder()
-    station = builder.AddSystem(make_station(scenario, meshcat=meshcat))
     kinematics = YoubotKinematics()
-    controller = builder.AddNamedSystem("grasp_controller", GraspController(scenario.control_period_s, kinematics))
-    for name in ("youbot.arm_position_measured", "youbot.gripper_opening_measured"):
-        builder.Connect(station.GetOutputPort(name), controller.GetInputPort(name))
-    for name in ("youbot.arm_command", "youbot.gripper_command"):
-        builder.Connect(controller.GetOutputPort(name), station.GetInputPort(name))
-    sim = StationSimulation(builder.Build(), station, scenario, sleep_objects=sleep_objects)
+    sim, station, controller = arm_scene(scenario, meshcat=meshcat, sleep_objects=sleep_objects, kinematics=kinematics)
     controller_context = controller.GetMyMutableContextFromRoot(sim.context)
     status = controller.GetOutputPort("status")
 
