@@ -43,7 +43,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.perception import BaseField, Fields, PointCloud
 from pydrake.systems.framework import LeafSystem
 
-from youbot_drake import ticks
+from youbot_drake import planar, ticks
 from youbot_drake.autonomy.mapping.mapper import sensor_pose
 from youbot_drake.autonomy.mission.state_machine import MissionView
 from youbot_drake.autonomy.perception.tables import TABLE_HEIGHT_M
@@ -117,9 +117,7 @@ def hits_in_world(points_S: np.ndarray, pose) -> np.ndarray:
     base pose (x, y, yaw)."""
     xy = points_S.reshape(3, -1)[:2].T
     xy = xy[np.all(np.isfinite(xy), axis=1)]
-    x, y, yaw = sensor_pose(pose)
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.column_stack([x + c * xy[:, 0] - s * xy[:, 1], y + s * xy[:, 0] + c * xy[:, 1]])
+    return planar.to_world(sensor_pose(pose), xy)
 
 
 class Layer:

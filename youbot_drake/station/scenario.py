@@ -25,6 +25,8 @@ from youbot_drake.station.sensors.beacons import BeaconSettings
 from youbot_drake.station.sensors.camera import CameraSettings
 from youbot_drake.station.sensors.lidar import LidarSettings
 from youbot_drake.station.sensors.odometry import OdometrySettings
+from youbot_drake import planar
+from youbot_drake import youbot_model as ym
 from youbot_drake.youbot_model import REST_POSE_DEG
 
 MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
@@ -58,11 +60,9 @@ class Wall:
 
     def contains(self, x, y):
         """Whether world points (arrays) are inside the wall's footprint."""
-        yaw = math.radians(self.yaw_deg)
-        dx, dy = np.subtract(x, self.center_xy[0]), np.subtract(y, self.center_xy[1])
-        along = dx * math.cos(yaw) + dy * math.sin(yaw)
-        across = -dx * math.sin(yaw) + dy * math.cos(yaw)
-        return (np.abs(along) <= self.length_m / 2) & (np.abs(across) <= self.thickness_m / 2)
+        points = np.stack(np.broadcast_arrays(x, y), axis=-1)
+        local = planar.to_local((*self.center_xy, math.radians(self.yaw_deg)), points)
+        return (np.abs(local[..., 0]) <= self.length_m / 2) & (np.abs(local[..., 1]) <= self.thickness_m / 2)
 
 
 @dc.dataclass
@@ -256,12 +256,13 @@ def _check_keys(data, schema, where: str, source: str, missing: list[str]) -> No
         raise ScenarioError(f"{source}: {where}: {e}") from None
 
 
-def footprint_points(xy, yaw: float, length_m: float = 0.58, width_m: float = 0.38, step_m: float = 0.02):
+def footprint_points(xy, yaw: float, step_m: float = 0.02):
     """Points covering the youBot's chassis rectangle at a base pose (world x, y arrays)."""
-    u, v = np.meshgrid(np.linspace(-length_m / 2, length_m / 2, int(length_m / step_m) + 1),
-                       np.linspace(-width_m / 2, width_m / 2, int(width_m / step_m) + 1))
-    c, s = math.cos(yaw), math.sin(yaw)
-    return xy[0] + c * u - s * v, xy[1] + s * u + c * v
+    half_length, half_width = ym.CHASSIS_HALF_LENGTH_M, ym.CHASSIS_HALF_WIDTH_M
+    u, v = np.meshgrid(np.linspace(-half_length, half_length, int(2 * half_length / step_m) + 1),
+                       np.linspace(-half_width, half_width, int(2 * half_width / step_m) + 1))
+    world = planar.to_world((xy[0], xy[1], yaw), np.stack([u, v], axis=-1))
+    return world[..., 0], world[..., 1]
 
 
 def _join(where: str, key: str) -> str:

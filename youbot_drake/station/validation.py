@@ -18,6 +18,7 @@ import typing
 
 import numpy as np
 
+from youbot_drake import planar
 from youbot_drake import youbot_model as ym
 
 if typing.TYPE_CHECKING:
@@ -117,9 +118,7 @@ def color_problems(house: "House") -> list[Problem]:
 
 def box_distance(xy, center_xy, yaw_rad: float, half_extents) -> float:
     """Distance (m) from a point to an oriented rectangle, 0 inside it."""
-    d = np.subtract(xy, center_xy)
-    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
-    local = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
+    local = planar.to_local((center_xy[0], center_xy[1], yaw_rad), np.asarray(xy, dtype=float))
     return float(np.linalg.norm(np.maximum(np.abs(local) - half_extents, 0.0)))
 
 
@@ -128,11 +127,8 @@ def wall_distance(xy, wall) -> float:
 
 
 def wall_corners(wall) -> np.ndarray:
-    yaw = math.radians(wall.yaw_deg)
-    c, s = math.cos(yaw), math.sin(yaw)
-    u = np.array([-1, 1, 1, -1]) * wall.length_m / 2
-    v = np.array([-1, -1, 1, 1]) * wall.thickness_m / 2
-    return np.stack([wall.center_xy[0] + c * u - s * v, wall.center_xy[1] + s * u + c * v], axis=1)
+    corners = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * (wall.length_m / 2, wall.thickness_m / 2)
+    return planar.to_world((*wall.center_xy, math.radians(wall.yaw_deg)), corners)
 
 
 def rotation_rpy_deg(rpy_deg) -> np.ndarray:
