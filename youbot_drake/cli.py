@@ -73,6 +73,17 @@ def _probe(folder: Path) -> None:
     os.unlink(name)
 
 
+def _check_writable(flag: str, path: str, folder: Path, creating: str) -> None:
+    """Raises UsageError unless `folder` (which need not exist yet) can be created and written."""
+    base = _writable_ancestor(folder)
+    if not base.is_dir():
+        raise UsageError(f"{flag} {path}: cannot create {creating} ({base} is a file)")
+    try:
+        _probe(base)
+    except OSError as e:
+        raise UsageError(f"{flag} {path}: cannot write there ({e.strerror})") from None
+
+
 def _output_dir(path: str) -> Path:
     """Checks --out without creating anything: it is created when the outputs are written."""
     if not path.strip():
@@ -80,13 +91,7 @@ def _output_dir(path: str) -> Path:
     out = Path(os.path.abspath(path))
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {path}: expected a folder, and it is a file")
-    base = _writable_ancestor(out)
-    if not base.is_dir():
-        raise UsageError(f"--out {path}: cannot create a folder there ({base} is a file)")
-    try:
-        _probe(base)
-    except OSError as e:
-        raise UsageError(f"--out {path}: cannot write there ({e.strerror})") from None
+    _check_writable("--out", path, out, "a folder there")
     return out
 
 
@@ -99,13 +104,7 @@ def _record_path(path: str | None) -> Path | None:
     record = Path(os.path.abspath(path))
     if record.is_dir():
         raise UsageError(f"--record {path}: expected a file name (FILE.html), and it is a folder")
-    base = _writable_ancestor(record.parent)
-    if not base.is_dir():
-        raise UsageError(f"--record {path}: cannot create its folder ({base} is a file)")
-    try:
-        _probe(base)
-    except OSError as e:
-        raise UsageError(f"--record {path}: cannot write there ({e.strerror})") from None
+    _check_writable("--record", path, record.parent, "its folder")
     return record
 
 
