@@ -136,10 +136,6 @@ class HokuyoLidar(LeafSystem):
     def settings(self) -> LidarSettings:
         return self._settings
 
-    def ray_angles(self) -> np.ndarray:
-        """The `angles` output's values (constant)."""
-        return self._angles.copy()
-
     def _scan(self, context, discrete_state):
         query = self._query.Eval(context)
         X_WS = query.GetPoseInWorld(self._parent) @ self._X_BS
