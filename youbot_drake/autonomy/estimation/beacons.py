@@ -107,13 +107,11 @@ class _SharedUntilWritten:
 
 @dc.dataclass
 class BeaconEstimate:
-    """The abstract state: the filter, the odometry pose it last moved by, and its outputs."""
+    """The abstract state: the filter and the odometry pose it last moved by. (What it
+    publishes is numeric state of the system: pose, covariance, trilateration.)"""
 
     filter: ParticleFilter
     last_odometry: np.ndarray = dc.field(default_factory=lambda: np.zeros(3))
-    pose: np.ndarray = dc.field(default_factory=lambda: np.full(3, np.nan))
-    covariance: np.ndarray = dc.field(default_factory=lambda: np.full(9, np.nan))
-    trilateration: np.ndarray = dc.field(default_factory=lambda: np.full(2, np.nan))
     # Scan matching only: the estimator's map (an OccupancyGrid), the lidar's likelihood field
     # of it and when that was built, and the control periods counted since the start.
     reference: _SharedUntilWritten | None = None
@@ -151,10 +149,10 @@ class BeaconPoseEstimator(LeafSystem):
         self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, ticks.ESTIMATOR_S, self._update)
         ticket = {self.abstract_state_ticket(self._estimate)}
         # The estimate's outputs, copies of numeric state written at each update.
-        self._outputs = {field: self.DeclareDiscreteState(getattr(model, field))
-                         for field in ("pose", "covariance", "trilateration")}
-        for field, index in self._outputs.items():
-            self.DeclareStateOutputPort(field, index)
+        self._outputs = {name: self.DeclareDiscreteState(np.full(size, np.nan))
+                         for name, size in (("pose", 3), ("covariance", 9), ("trilateration", 2))}
+        for name, index in self._outputs.items():
+            self.DeclareStateOutputPort(name, index)
         # Computed only when read (a view reads it a few times a second), not copied every tick.
         self.DeclareAbstractOutputPort("particles", lambda: AbstractValue.Make(np.zeros((0, 3))),
                                        self._particles, prerequisites_of_calc=ticket)
@@ -184,9 +182,9 @@ class BeaconPoseEstimator(LeafSystem):
         else:
             pf.initialize(ranges, beacons, yaw)
         estimate.last_odometry = odometry
-        self._publish(estimate, ranges, beacons, state)
+        pose, covariance = self._publish(estimate, ranges, beacons, state)
         if self._scan_matching is not None and pf.initialized:
-            self._draw(context, estimate)
+            self._draw(context, estimate, pose, covariance)
         self._timer.record(state, start)
 
     def _weigh_by_scan(self, context, estimate: BeaconEstimate) -> None:
@@ -211,29 +209,31 @@ class BeaconPoseEstimator(LeafSystem):
                                      max_rays=s.max_rays, effective_rays=s.effective_rays,
                                      interpolation=s.interpolation, min_incidence_rad=s.min_incidence_rad))
 
-    def _draw(self, context, estimate: BeaconEstimate) -> None:
+    def _draw(self, context, estimate: BeaconEstimate, pose, covariance) -> None:
         """Every draw_every_ticks periods, adds the scan to the estimator's map at the estimate
         just published, if that is sharp enough."""
         s = self._scan_matching
         estimate.ticks += 1
-        if estimate.ticks % s.draw_every_ticks or position_std(estimate.covariance) > s.draw_position_std_m:
+        if estimate.ticks % s.draw_every_ticks or position_std(covariance) > s.draw_position_std_m:
             return
         if estimate.reference is None:
             like = self._grid.Eval(context)  # the mapper's grid: its cells, size and place
             estimate.reference = _SharedUntilWritten(
                 OccupancyGrid(dc.replace(like.settings, track_hits=True), like.center_xy))
         angles, ranges, hit = (port.Eval(context) for port in self._scan)
-        estimate.reference.writable().update_scan(sensor_pose(estimate.pose), angles, ranges, hit > 0.5,
+        estimate.reference.writable().update_scan(sensor_pose(pose), angles, ranges, hit > 0.5,
                                                   s.field.range_max_m)
 
     def _publish(self, estimate: BeaconEstimate, ranges, beacons, state):
+        """Writes the filter's estimate and the trilateration baseline into the output state;
+        returns (pose, covariance)."""
         xy, yaw, covariance = estimate.filter.estimate()
-        estimate.pose = np.array([xy[0], xy[1], yaw])
-        estimate.covariance = covariance.ravel()
         fix = trilaterate(ranges, beacons, BASE_HEIGHT_M, range_std_m=self._settings.beacon_noise_std_m)
-        estimate.trilateration = np.full(2, np.nan) if fix is None else fix.xy
-        for field, index in self._outputs.items():
-            state.get_mutable_discrete_state(index).SetFromVector(getattr(estimate, field))
+        published = {"pose": np.array([xy[0], xy[1], yaw]), "covariance": covariance.ravel(),
+                     "trilateration": np.full(2, np.nan) if fix is None else fix.xy}
+        for name, index in self._outputs.items():
+            state.get_mutable_discrete_state(index).SetFromVector(published[name])
+        return published["pose"], published["covariance"]
 
     def _particles(self, context, output):
         pf = context.get_abstract_state(self._estimate).get_value().filter
