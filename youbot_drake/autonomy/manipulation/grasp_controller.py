@@ -46,6 +46,11 @@ KINDS = ("none", "pick", "place", "rest")
 STATES = ("idle", "busy", "held", "missed", "placed", "at_rest", "failed")
 
 
+def graspable(width_m: float) -> bool:
+    """Whether an object this wide across the fingers (m) fits between the open pads."""
+    return 0.0 < width_m < ym.GRIPPER_OPEN_M
+
+
 @dc.dataclass(frozen=True)
 class GraspRequest:
     """What the mission asks of the arm.
@@ -81,7 +86,7 @@ class GraspRequest:
         for name in ("approach_yaw_rad", "table_top_z_m"):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"GraspRequest.{name}: a {self.kind} needs a finite value, got {getattr(self, name)!r}")
-        if self.kind == "pick" and not 0.0 < self.object_width_m < ym.GRIPPER_OPEN_M:
+        if self.kind == "pick" and not graspable(self.object_width_m):
             raise ValueError(f"GraspRequest.object_width_m: expected a width between 0 and the gripper's "
                              f"{ym.GRIPPER_OPEN_M} m opening, got {self.object_width_m!r}")
 

@@ -34,8 +34,8 @@ import math
 
 import numpy as np
 
-from youbot_drake import youbot_model as ym
 from youbot_drake.autonomy.manipulation import base_placement
+from youbot_drake.autonomy.manipulation.grasp_controller import graspable
 from youbot_drake.autonomy.mission.base_poses import (
     around,
     cheapest,
@@ -343,7 +343,7 @@ class Manipulation:
             self.grasp_attempts += 1
             self.attempts[self._object] = self.attempts.get(self._object, 0) + 1
             width = min(obj.footprint_m)
-            if not 0.0 < width < ym.GRIPPER_OPEN_M:
+            if not graspable(width):
                 self._note(t, f"object {self._object}: {width * 1e3:.0f} mm across, wider than the gripper opens")
                 self._give_up(self._object)
                 return "missed"
