@@ -27,7 +27,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from youbot_drake import youbot_model as ym
-from youbot_drake.autonomy.diagram import check_wiring, connect_autonomy, make_estimator
+from youbot_drake.autonomy.diagram import check_wiring, connect_autonomy, export_sensor_inputs, make_estimator
 from youbot_drake.autonomy.manipulation.kinematics import IkFailure, YoubotKinematics
 from youbot_drake.autonomy.mapping.mapper import Mapper
 
@@ -183,17 +183,7 @@ def make_mapping(period_s: float):
     mapper = builder.AddNamedSystem("mapper", Mapper(period_s))
     for port in ("pose", "covariance"):
         builder.Connect(estimator.GetOutputPort(port), mapper.GetInputPort(port))
-    exported = set()
-    for system in (estimator, mapper):
-        for i in range(system.num_input_ports()):
-            port = system.get_input_port(i)
-            if builder.IsConnectedOrExported(port):
-                continue
-            if port.get_name() in exported:
-                builder.ConnectInput(port.get_name(), port)
-            else:
-                builder.ExportInput(port, port.get_name())
-                exported.add(port.get_name())
+    export_sensor_inputs(builder, (estimator, mapper))
     builder.ExportOutput(estimator.GetOutputPort("pose"), "estimate.pose")
     builder.ExportOutput(mapper.GetOutputPort("grid"), "map.grid")
     diagram = builder.Build()

@@ -99,18 +99,7 @@ def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = M
     builder.Connect(planning.GetOutputPort("status"), mission.GetInputPort("status"))
     if estimator.HasInputPort("grid"):  # scan matching: the mapper's grid gives the estimator's map its frame
         builder.Connect(mapping.GetOutputPort("grid"), estimator.GetInputPort("grid"))
-    exported = set()
-    for system in stages:
-        for i in range(system.num_input_ports()):
-            port = system.get_input_port(i)
-            if "." not in port.get_name() or builder.IsConnectedOrExported(port):
-                continue
-            name = port.get_name()
-            if name in exported:
-                builder.ConnectInput(name, port)
-            else:
-                builder.ExportInput(port, name)
-                exported.add(name)
+    export_sensor_inputs(builder, stages)
     builder.ExportOutput(estimator.GetOutputPort("pose"), "estimate.pose")
     builder.ExportOutput(estimator.GetOutputPort("covariance"), "estimate.covariance")
     if estimator.HasOutputPort("trilateration"):
@@ -131,6 +120,23 @@ def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = M
     diagram = builder.Build()
     diagram.set_name("autonomy")
     return diagram
+
+
+def export_sensor_inputs(builder, systems) -> None:
+    """Exports the systems' sensor inputs (named `{model}.{port}`) not wired inside, each name
+    once: systems reading the same sensor share the diagram's input of that name."""
+    exported = set()
+    for system in systems:
+        for i in range(system.num_input_ports()):
+            port = system.get_input_port(i)
+            name = port.get_name()
+            if "." not in name or builder.IsConnectedOrExported(port):
+                continue
+            if name in exported:
+                builder.ConnectInput(name, port)
+            else:
+                builder.ExportInput(port, name)
+                exported.add(name)
 
 
 def check_wiring(autonomy, milestone: str, manipulation: bool = False) -> None:

@@ -118,7 +118,7 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
     if autonomy.HasOutputPort("estimate.trilateration"):
         trilateration_log = builder.AddSystem(VectorLogSink(2, publish_period=period))
         builder.Connect(autonomy.GetOutputPort("estimate.trilateration"), trilateration_log.get_input_port())
-    tick_logs = []  # each stage's wall time per tick (estimator, mapper, mission, planner)
+    tick_logs = []  # each stage's wall time per tick (estimator, mapper, mission, planner, grasp controller)
     for port in (autonomy.get_output_port(i) for i in range(autonomy.num_output_ports())):
         if port.get_name().endswith(".tick_seconds"):
             tick_logs.append(builder.AddSystem(VectorLogSink(1, publish_period=period)))
