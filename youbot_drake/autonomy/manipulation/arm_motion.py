@@ -1,7 +1,8 @@
 """The arm's trajectories: timed motions of the five arm joints (`ArmMotion`), made as cubic
 joint-space moves from rest to rest, as straight lines of the gripper tip (IK at every sample,
-joined by a spline), and strung together; and the check that a motion keeps the tip clear
-of a table top wherever it leaves the chassis' footprint.
+joined by a spline), and strung together; and the checks that a motion keeps the tip clear
+of a table top wherever it leaves the chassis' footprint, and the arm clear of the obstacles
+the kinematics holds.
 
 Points and heights are in the base frame B (kinematics.py).
 """
@@ -87,9 +88,11 @@ def joint_move(q0, q1, timing: MotionTiming) -> PiecewisePolynomial | None:
     return PiecewisePolynomial.CubicHermite([0.0, duration], np.column_stack([q0, q1]), np.zeros((5, 2)))
 
 
-def tip_line(kin: YoubotKinematics, p0_B, p1_B, approach_B, fingers_B, q0, timing: MotionTiming):
+def tip_line(kin: YoubotKinematics, p0_B, p1_B, approach_B, fingers_B, q0, timing: MotionTiming,
+             min_clearance_m: float | None = None):
     """The tip along a straight line (base frame), from rest to rest: IK at every sample,
-    each seeded from the one before, joined by a cubic spline. Returns (trajectory, end q)."""
+    each seeded from the one before (and `min_clearance_m` from the kinematics' obstacles, if
+    given), joined by a cubic spline. Returns (trajectory, end q)."""
     p0_B, p1_B = np.asarray(p0_B, dtype=float), np.asarray(p1_B, dtype=float)
     length = float(np.linalg.norm(p1_B - p0_B))
     duration = max(timing.min_duration_s, length / timing.line_speed_m_s)
@@ -97,7 +100,8 @@ def tip_line(kin: YoubotKinematics, p0_B, p1_B, approach_B, fingers_B, q0, timin
     q = np.asarray(q0, dtype=float)
     samples = [q]
     for k in range(1, n + 1):
-        q = kin.solve(p0_B + _smoothstep(k / n) * (p1_B - p0_B), approach_B, fingers_B, seed_q=q)
+        q = kin.solve(p0_B + _smoothstep(k / n) * (p1_B - p0_B), approach_B, fingers_B, seed_q=q,
+                      min_clearance_m=min_clearance_m)
         samples.append(q)
     times = [duration * k / n for k in range(n + 1)]
     arm = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
@@ -158,3 +162,25 @@ def check_clear(kin: YoubotKinematics, motion: ArmMotion, floor_B: float, what: 
     if lowest < floor_B:
         raise PlanFailure(f"{motion.name}: {what} dips to {(lowest - floor_B) * 1e3:+.0f} mm from the "
                           f"lowest it may go outside the chassis")
+
+
+def lowest_clearance_m(kin: YoubotKinematics, motion: ArmMotion, step_s: float = 0.02) -> tuple[float, float]:
+    """The smallest distance (m) between the robot (fingers and held object as the kinematics
+    has them) and its obstacles along a motion, sampled every `step_s` and at its end, and
+    when (s) it came."""
+    times = np.append(np.arange(0.0, motion.duration_s, step_s), motion.duration_s)
+    distances = [kin.clearance_m(motion.arm_at(t)) for t in times]
+    k = int(np.argmin(distances))
+    return float(distances[k]), float(times[k])
+
+
+def check_obstacles(kin: YoubotKinematics, motion: ArmMotion, min_clearance_m: float, step_s: float = 0.02) -> None:
+    """Raises PlanFailure if the robot comes closer than `min_clearance_m` to an obstacle of the
+    kinematics anywhere along the motion (a finer sampling than the IK's: a joint-space move
+    between clear poses may still sweep through a box)."""
+    if not kin.obstacles:
+        return
+    lowest, at_s = lowest_clearance_m(kin, motion, step_s)
+    if lowest < min_clearance_m:
+        raise PlanFailure(f"{motion.name}: the arm comes {lowest * 1e3:.1f} mm from an obstacle at "
+                          f"t = {at_s:.2f} s ({min_clearance_m * 1e3:.0f} mm wanted)")

@@ -1,6 +1,6 @@
 """The GraspController system: pick, place and rest requests in; arm and gripper commands and a
-status out. It is the one place the robot's arm motions are planned (the side-grasp plans, on
-the robot's own `YoubotKinematics`) and played.
+status out. It is the one place the robot's arm motions are planned (the side- and top-grasp
+plans, on the robot's own `YoubotKinematics`, clear of the obstacles a request names) and played.
 
 A pick, a place and a rest are each a few stages played one after the other (`STAGES`):
 - pick: reach (to the pre-grasp, then the straight approach; open), close (the gripper shuts
@@ -32,11 +32,14 @@ from pydrake.systems.framework import LeafSystem
 from youbot_drake import ticks
 from youbot_drake import youbot_model as ym
 from youbot_drake.autonomy.manipulation.arm_motion import ArmMotion, MotionTiming, join, joint_move
-from youbot_drake.autonomy.manipulation.kinematics import IkFailure, YoubotKinematics
+from youbot_drake.autonomy.manipulation.kinematics import IkFailure, ObstacleBox, YoubotKinematics
 from youbot_drake.autonomy.manipulation.pick_and_place import (
+    GRASP_KINDS,
     HELD_MIN_OPENING_M,
+    TOP_CARRY,
     CarryPose,
     SideGrasp,
+    TopGrasp,
     grasp_check,
     plan_pick,
     plan_place,
@@ -63,6 +66,14 @@ class GraspRequest:
     conventions (the width is not used). kind "rest": the arm to its rest pose, gripper open.
     A request whose `id` differs from the last one started starts at once, whatever is
     playing; the same id again is ignored. The default (id 0, kind "none") asks nothing.
+
+    `grasp_kind` (a pick): "side" or "top" (pick_and_place.GRASP_KINDS; grasps.grasp_options
+    says which an object offers); for the top grasp `target_xyz` is the point the tip closes
+    on, which may lie off the object's centre on the approach's line (GraspOption.target_W).
+    A place puts the object down with the grasp it was picked with (its `grasp_kind` is not
+    used). `obstacles` (a pick or a place): the boxes (ObstacleBox, world) the arm keeps clear
+    of, the other objects on the table; `object_box` (a pick): the object's own box, kept clear
+    of them once lifted and carried to the place. The defaults ask what they always did.
     """
 
     id: int = 0
@@ -72,10 +83,21 @@ class GraspRequest:
     approach_yaw_rad: float = math.nan
     object_width_m: float = math.nan
     table_top_z_m: float = math.nan
+    grasp_kind: str = "side"
+    obstacles: tuple = ()
+    object_box: ObstacleBox | None = None
 
     def __post_init__(self):
         if self.kind not in KINDS:
             raise ValueError(f"GraspRequest.kind: expected one of {', '.join(KINDS)}, got {self.kind!r}")
+        if self.grasp_kind not in GRASP_KINDS:
+            raise ValueError(f"GraspRequest.grasp_kind: expected one of {', '.join(GRASP_KINDS)}, "
+                             f"got {self.grasp_kind!r}")
+        if not all(isinstance(o, ObstacleBox) for o in self.obstacles):
+            raise ValueError(f"GraspRequest.obstacles: expected ObstacleBoxes, got {self.obstacles!r}")
+        object.__setattr__(self, "obstacles", tuple(self.obstacles))
+        if self.object_box is not None and not isinstance(self.object_box, ObstacleBox):
+            raise ValueError(f"GraspRequest.object_box: expected an ObstacleBox or None, got {self.object_box!r}")
         if self.kind not in ("pick", "place"):
             return
         for name, size in (("base_pose", 3), ("target_xyz", 3)):
@@ -108,10 +130,13 @@ class GraspStatus:
 
 @dc.dataclass(frozen=True)
 class GraspSettings:
-    """The grasp's geometry, the carry pose, the motions' speeds, and the controller's waits."""
+    """The grasps' geometry (side and top) with their carry poses, the motions' speeds, and the
+    controller's waits."""
 
     grasp: SideGrasp = dc.field(default_factory=SideGrasp)
     carry: CarryPose = dc.field(default_factory=CarryPose)
+    top_grasp: TopGrasp = dc.field(default_factory=TopGrasp)
+    top_carry: CarryPose = TOP_CARRY
     timing: MotionTiming = dc.field(default_factory=MotionTiming)
     # The gripper closes for this long before the grasp check (s): on table 1's box the
     # fingers stop 0.55 s after the command (tests/test_manipulation.py); the rest is margin.
@@ -120,6 +145,10 @@ class GraspSettings:
     open_s: float = 0.8
     # An arm motion is held at its end this long before the encoders are read (s).
     settle_s: float = 0.3
+
+    def of_kind(self, grasp_kind: str) -> tuple[SideGrasp, CarryPose]:
+        """The grasp and the carry pose of a request's `grasp_kind`."""
+        return (self.grasp, self.carry) if grasp_kind == "side" else (self.top_grasp, self.top_carry)
 
 
 @dc.dataclass(frozen=True)
@@ -149,8 +178,9 @@ STAGES = {
 class Job:
     """The request being worked on: its id and kind, the stage (a STAGES key, or "done") and
     when it began (s), the arm trajectories of the stages still to play, the width checked at
-    a pick, what the grasp check said, and how far below the tip the object in hand is held
-    (m; from the last pick's plan, for the place)."""
+    a pick, what the grasp check said, and of the object in hand (from the last pick, for the
+    place): how far below the tip it is held (m), the grasp kind it was taken with and its box
+    in the gripper_tip frame."""
 
     request_id: int = 0
     kind: str = "none"
@@ -160,6 +190,8 @@ class Job:
     object_width_m: float = math.nan
     note: str = ""
     grasp_offset_z_m: float | None = None
+    grasp_kind: str = "side"
+    held_box_G: ObstacleBox | None = None
 
 
 def start_job(request: GraspRequest, t: float, job: Job, arm_measured, arm_command,
@@ -168,19 +200,27 @@ def start_job(request: GraspRequest, t: float, job: Job, arm_measured, arm_comma
     place) or its current command (a rest). A plan that cannot be made gives a "failed" job
     and status and no motion."""
     common = dict(request_id=request.id, kind=request.kind, start_s=t, object_width_m=request.object_width_m)
+    # What is in hand carries over from the last pick to whatever follows it.
+    held = dict(grasp_offset_z_m=job.grasp_offset_z_m, grasp_kind=job.grasp_kind, held_box_G=job.held_box_G)
     try:
         if request.kind == "pick":
+            grasp, carry = s.of_kind(request.grasp_kind)
             plan = plan_pick(kin, np.array(request.base_pose), np.array(request.target_xyz), request.approach_yaw_rad,
-                             request.table_top_z_m, arm_measured, s.grasp, s.carry, s.timing)
+                             request.table_top_z_m, arm_measured, grasp, carry, s.timing, request.obstacles,
+                             request.object_box, request.object_width_m)
             motions = {"reach": join([plan.to_pre_grasp.arm, plan.approach.arm]), "back_out": plan.retreat.arm,
                        "lift": join([plan.lift.arm, plan.to_carry.arm])}
-            new = Job(stage="reach", motions=motions, grasp_offset_z_m=plan.grasp_offset_z_m, **common)
+            new = Job(stage="reach", motions=motions, grasp_offset_z_m=plan.grasp_offset_z_m,
+                      grasp_kind=request.grasp_kind, held_box_G=plan.held_box_G, **common)
         elif request.kind == "place":
+            grasp, carry = s.of_kind(job.grasp_kind)
             plan = plan_place(kin, np.array(request.base_pose), np.array(request.target_xyz), request.approach_yaw_rad,
-                              request.table_top_z_m, arm_measured, job.grasp_offset_z_m, s.grasp, s.carry, s.timing)
+                              request.table_top_z_m, arm_measured, job.grasp_offset_z_m, grasp, carry, s.timing,
+                              request.obstacles, job.held_box_G,
+                              job.object_width_m if math.isfinite(job.object_width_m) else ym.GRIPPER_CLOSED_M)
             motions = {"lower": join([plan.to_pre_place.arm, plan.lower.arm]), "retreat": plan.retreat.arm,
                        "to_rest": plan.to_rest.arm}
-            new = Job(stage="lower", motions=motions, grasp_offset_z_m=job.grasp_offset_z_m, **common)
+            new = Job(stage="lower", motions=motions, **held, **common)
         else:
             if job.kind == "place" and job.stage == "done" and "to_rest" in job.motions:
                 to_rest = job.motions["to_rest"]  # from where the place's retreat left the arm
@@ -188,9 +228,9 @@ def start_job(request: GraspRequest, t: float, job: Job, arm_measured, arm_comma
                 q = np.asarray(arm_command, dtype=float)
                 to_rest = ArmMotion.joined("to_rest", [joint_move(q, ym.REST_POSE_RAD, s.timing)], q,
                                            ym.GRIPPER_OPEN_M, s.timing).arm
-            new = Job(stage="to_rest", motions={"to_rest": to_rest}, grasp_offset_z_m=job.grasp_offset_z_m, **common)
+            new = Job(stage="to_rest", motions={"to_rest": to_rest}, **held, **common)
     except IkFailure as e:
-        return (Job(stage="done", grasp_offset_z_m=job.grasp_offset_z_m, **common),
+        return (Job(stage="done", **held, **common),
                 GraspStatus(request.id, "failed", f"no arm motion for the {request.kind}: {e}"))
     return new, GraspStatus(request.id, "busy", new.stage)
 

@@ -1,6 +1,7 @@
-"""The side grasp's pick and place plans: where the gripper closes on an upright object and
-puts it down, the carry and tuck poses, the arm motions of each, and the check that a grasp
-holds (from the fingers' measured opening).
+"""The pick and place plans of the side and top grasps: where the gripper closes on an object and
+puts it down, the carry and tuck poses, the arm motions of each, their clearance from the
+obstacles the robot was told of, and the check that a grasp holds (from the fingers' measured
+opening).
 
 Inputs are what the robot knows: perceived values (an object's centre, a table top's height)
 and its estimated base pose; geometry is in the world frame W with the base pose explicit, or
@@ -11,6 +12,17 @@ horizontally, pitched down 20 deg, with the fingers closing horizontally across 
 approach; the tip (the pads' centre) closes on the object's centre, raised if need be to
 stay 0.035 m above the table top; the arm base stands 0.44 m from the object and the base
 turns side-on, so J0 works near +/-90 deg (base_placement.py).
+
+The top grasp (`TopGrasp`) is the same path pitched 55 deg down: the tip comes down onto the
+object over a neighbour's top or into a gap the side grasp's wrist would not pass, and it takes
+a lying box at its centre across its width (the palm's lowest edge stays 4 mm above the box's
+top; at 50 deg it would touch). Why not straight down: with the tip at a lying box's grasp
+height (0.215 m) the tool pointing down reaches only 0.12-0.21 m from the J0 axis (measured
+with `YoubotKinematics.solve`), inside the chassis' side edge (0.19 m). At 55 deg whole picks
+plan with the object 0.24-0.36 m from the J0 axis (table 2's purpleRectangle, measured), so
+the base stands closer (`base_reach_m`). Its carry pose (`TOP_CARRY`) is lower, the pitch being
+kept from the grasp to the place as the side grasp's is: a held object keeps its attitude, so
+a lying box is put down lying.
 
 A pick is four `ArmMotion`s played one after the other (the grasp controller closes the
 gripper and checks between the second and the third): `to_pre_grasp` (joint space, open),
@@ -24,6 +36,12 @@ between the robot and the object; it swings about J0 only near the chassis. J1 +
 is the same (110 deg, the approach's pitch) at the tuck, the carry pose and every grasp and
 place pose, and a straight line in joint space keeps a sum constant: a held object stays
 upright through every move.
+
+Obstacles (the other objects' estimated boxes, `ObstacleBox`, world frame): the IK of every
+straight-line sample keeps the arm and the open fingers `obstacle_clearance_m` from them, and
+every motion is sampled (`check_obstacles`) with the fingers as the motion has them and the
+held object, if its box is given, in the gripper; a plan that would come closer is refused
+(PlanFailure), so the caller tries another grasp or another object.
 """
 
 from __future__ import annotations
@@ -40,12 +58,13 @@ from youbot_drake.autonomy.manipulation.arm_motion import (
     MotionTiming,
     PlanFailure,
     check_clear,
+    check_obstacles,
     join,
     joint_path,
     tip_line,
 )
-from youbot_drake.autonomy.manipulation.base_placement import BasePose
-from youbot_drake.autonomy.manipulation.kinematics import YoubotKinematics, world_from_base
+from youbot_drake.autonomy.manipulation.base_placement import SIDE_REACH_M, BasePose
+from youbot_drake.autonomy.manipulation.kinematics import ObstacleBox, YoubotKinematics, world_from_base
 
 
 @dc.dataclass(frozen=True)
@@ -71,6 +90,24 @@ class SideGrasp:
     # The arm moves in along the bearing from its J0 axis; it may differ this much (rad) from
     # the approach asked for (a base standing a little off), more is an error.
     max_yaw_error_rad: float = math.radians(10.0)
+    # The arm, the fingers and a held object keep this far from every obstacle (m): a few mm
+    # of estimate error; the packed table's neighbours stand 2-25 mm from the fingers' path.
+    obstacle_clearance_m: float = 0.003
+    # How far from the object (horizontally) the base puts the J0 axis for this grasp (m).
+    base_reach_m: float = SIDE_REACH_M
+
+
+@dc.dataclass(frozen=True)
+class TopGrasp(SideGrasp):
+    """The side grasp's path pitched 55 deg down (module docstring): the same straight approach
+    and place, from above; the lift is 0.06 m: the wrist stands 0.17 m above the tip, and with
+    a 0.10 m lift the tip reached nowhere (measured: the arm from J1 to J3 is 0.29 m). Picks plan
+    at 0.24-0.36 m from the J0 axis: the base stands at 0.32 m, room for its error either way
+    and 0.05 m between the chassis and the table for an object 0.08 m inside the edge."""
+
+    pitch_down_rad: float = math.radians(55.0)
+    lift_m: float = 0.06
+    base_reach_m: float = 0.32
 
 
 @dc.dataclass(frozen=True)
@@ -95,14 +132,24 @@ class CarryPose:
     height_m: float = 0.25
 
 
+# The top grasp's carry and tuck: the tip as far out, 0.19 m above the base frame: with the
+# approach pitched 55 deg the wrist stands 0.17 m above the tip, and at 0.25 m the arm would
+# be stretched past its 0.29 m (J1 to J3). A lying box held there is 0.11 m over the chassis.
+TOP_CARRY = CarryPose(reach_m=0.25, height_m=0.19)
+
+# The grasps by the name a request gives (GraspRequest.grasp_kind), with their carry poses.
+GRASP_KINDS = {"side": (SideGrasp(), CarryPose()), "top": (TopGrasp(), TOP_CARRY)}
+
+
 @dc.dataclass
 class PickPlan:
     """A pick's motions in playing order (`motions`); the grasp controller closes the gripper (and
     waits, and checks with `grasp_check`) between `approach` and `lift`. If the check says
     "missed", open and play `retreat` instead (the approach backwards, open: the arm ends at
     the pre-grasp pose) and plan again. Kept for the record and for `plan_place`: the grasp
-    point and the approach direction (world frame), and how far the tip closed above the
-    object's centre (`grasp_offset_z_m`, m)."""
+    point and the approach direction (world frame), how far the tip closed above the
+    object's centre (`grasp_offset_z_m`, m), and the object's box in the gripper_tip frame
+    (`held_box_G`, if its box was given: for the place's clearance checks)."""
 
     to_pre_grasp: ArmMotion
     approach: ArmMotion
@@ -112,6 +159,7 @@ class PickPlan:
     grasp_tip_W: np.ndarray
     approach_W: np.ndarray
     grasp_offset_z_m: float
+    held_box_G: ObstacleBox | None = None
 
     @property
     def motions(self) -> tuple[ArmMotion, ...]:
@@ -185,8 +233,10 @@ def tuck_configuration(kin: YoubotKinematics, j0_rad: float, carry: CarryPose = 
     """The carry pose turned to J0 = `j0_rad`: the tip `carry.reach_m` out from the J0 axis,
     `carry.height_m` above the base frame, approach pitched down as in the grasp (elbow up)."""
     x0 = kin.arm_base_in_base[0]
+    # Seeded elbow up, J3 turned with the approach's pitch from the side grasp's seed.
+    j3 = 0.8 + grasp.pitch_down_rad - SideGrasp.pitch_down_rad
     q = kin.solve([x0 + carry.reach_m, 0.0, carry.height_m], approach_direction(0.0, grasp.pitch_down_rad),
-                  [0.0, 1.0, 0.0], seed_q=[0.0, -0.5, 1.8, 0.8, 0.0])
+                  [0.0, 1.0, 0.0], seed_q=[0.0, -0.5, 1.8, j3, 0.0])
     q[0] = j0_rad  # J0 turns the whole arm about the vertical: the rest of the pose holds
     return q
 
@@ -204,16 +254,51 @@ def _through_the_tuck(kin: YoubotKinematics, start_q, end_q, carry: CarryPose, g
                        tuck_configuration(kin, end_q[0], carry, grasp), end_q], timing)
 
 
+class _Obstacles:
+    """The obstacles of one plan set on the kinematics (base frame) for as long as the plan is
+    made, and taken off after, whatever happens: its context is scratch space."""
+
+    def __init__(self, kin: YoubotKinematics, frames: _Frames, obstacles_W, grasp: SideGrasp):
+        self.kin, self.clearance_m = kin, grasp.obstacle_clearance_m
+        self.any = bool(obstacles_W)
+        kin.set_obstacles([o.moved(frames.X_BW) for o in obstacles_W])
+        kin.set_held(None)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.kin.set_obstacles(())
+        self.kin.set_held(None)
+        self.kin.set_fingers(ym.GRIPPER_CLOSED_M)
+
+    @property
+    def ik_clearance_m(self) -> float | None:
+        """For the straight lines' IK: None (no constraint, the faster solve) without obstacles."""
+        return self.clearance_m if self.any else None
+
+    def check(self, motion: ArmMotion, opening_m: float, held_box_G: ObstacleBox | None = None) -> None:
+        self.kin.set_fingers(opening_m)
+        self.kin.set_held(held_box_G)
+        check_obstacles(self.kin, motion, self.clearance_m)
+
+
 def plan_pick(kin: YoubotKinematics, base_pose_xyyaw, object_center_W, approach_yaw_W: float,
               table_top_z: float, start_q, grasp: SideGrasp = SideGrasp(), carry: CarryPose = CarryPose(),
-              timing: MotionTiming = MotionTiming()) -> PickPlan:
-    """The side grasp of an upright object, from the arm's current angles `start_q`.
+              timing: MotionTiming = MotionTiming(), obstacles_W=(), object_box_W: ObstacleBox | None = None,
+              object_width_m: float | None = None) -> PickPlan:
+    """The pick of an object with the side grasp (or, given a TopGrasp and TOP_CARRY, the top
+    grasp), from the arm's current angles `start_q`.
 
-    Inputs are the robot's estimates: its base pose (x, y, yaw; a BasePose will do), the
-    object's centre (world, m), the approach's yaw (`approach_yaw`), the table top's height.
+    Inputs are the robot's estimates: its base pose (x, y, yaw; a BasePose will do), the point
+    the tip closes on (`object_center_W`, world, m: the object's centre, or a point off it on
+    the approach's line; its height is raised if need be to keep the fingers over the table
+    top), the approach's yaw (`approach_yaw`), the table top's height; and, if known, the
+    other objects' boxes (`obstacles_W`, world) to keep clear of, the object's own box
+    (`object_box_W`: kept clear of them once lifted) and its width across the fingers.
     The arm moves in along the bearing from its J0 axis to the object, which must be within
-    `grasp.max_yaw_error_rad` of `approach_yaw_W` (PlanFailure otherwise), and reaches
-    objects 0.40-0.48 m from that axis (`base_pose_beside` puts them at 0.44 m).
+    `grasp.max_yaw_error_rad` of `approach_yaw_W` (PlanFailure otherwise); the side grasp
+    reaches objects 0.40-0.48 m from that axis (`base_pose_beside` puts them at 0.44 m).
     - to_pre_grasp: joint space through the tuck (up over the chassis first, turn there, then
       out in the approach's plane) to `approach_m` back along the approach; open.
     - approach: the tip in a straight line to the grasp point; open.
@@ -221,7 +306,7 @@ def plan_pick(kin: YoubotKinematics, base_pose_xyyaw, object_center_W, approach_
     - to_carry: back in to the tuck at the same J0, then turn to the carry pose; closed.
     - retreat (after a missed grasp, instead of lift): the approach backwards; open.
     Raises IkFailure if a pose is out of reach (the base stands wrong), PlanFailure if a
-    joint-space move would come too low outside the chassis.
+    joint-space move would come too low outside the chassis or a motion too near an obstacle.
     """
     f = _Frames(base_pose_xyyaw, object_center_W, approach_yaw_W, grasp, "pick")
     cx, cy, cz = (float(v) for v in object_center_W)
@@ -229,39 +314,59 @@ def plan_pick(kin: YoubotKinematics, base_pose_xyyaw, object_center_W, approach_
     pre_W = grasp_W - grasp.approach_m * f.approach_W
     lifted_W = grasp_W + [0.0, 0.0, grasp.lift_m]
     grasp_B, pre_B, lifted_B = f.point_B(grasp_W), f.point_B(pre_W), f.point_B(lifted_W)
+    held_opening = ym.GRIPPER_CLOSED_M if object_width_m is None else float(object_width_m)
 
-    q_pre = kin.solve(pre_B, f.approach_B, f.fingers_B)
-    start_q = np.asarray(start_q, dtype=float)
-    to_pre = _through_the_tuck(kin, start_q, q_pre, carry, grasp, timing)
-    to_pre_grasp = ArmMotion.joined("to_pre_grasp", to_pre, start_q, ym.GRIPPER_OPEN_M, timing)
-    in_arm, q_grasp = tip_line(kin, pre_B, grasp_B, f.approach_B, f.fingers_B, q_pre, timing)
-    approach = ArmMotion("approach", in_arm, ym.GRIPPER_OPEN_M)
-    out_arm = in_arm.Clone()
-    out_arm.ReverseTime()
-    out_arm.shiftRight(in_arm.end_time())
-    retreat = ArmMotion("retreat", out_arm, ym.GRIPPER_OPEN_M)
-    up_arm, q_lifted = tip_line(kin, grasp_B, lifted_B, f.approach_B, f.fingers_B, q_grasp, timing)
-    lift = ArmMotion("lift", up_arm, ym.GRIPPER_CLOSED_M)
-    to_carry_path = joint_path([q_lifted, tuck_configuration(kin, q_lifted[0], carry, grasp),
-                                carry_configuration(kin, carry, grasp)], timing)
-    to_carry = ArmMotion.joined("to_carry", to_carry_path, q_lifted, ym.GRIPPER_CLOSED_M, timing)
+    with _Obstacles(kin, f, obstacles_W, grasp) as obstacles:
+        kin.set_fingers(ym.GRIPPER_OPEN_M)
+        clear = obstacles.ik_clearance_m
+        q_pre = kin.solve(pre_B, f.approach_B, f.fingers_B, min_clearance_m=clear)
+        start_q = np.asarray(start_q, dtype=float)
+        to_pre = _through_the_tuck(kin, start_q, q_pre, carry, grasp, timing)
+        to_pre_grasp = ArmMotion.joined("to_pre_grasp", to_pre, start_q, ym.GRIPPER_OPEN_M, timing)
+        in_arm, q_grasp = tip_line(kin, pre_B, grasp_B, f.approach_B, f.fingers_B, q_pre, timing, clear)
+        approach = ArmMotion("approach", in_arm, ym.GRIPPER_OPEN_M)
+        out_arm = in_arm.Clone()
+        out_arm.ReverseTime()
+        out_arm.shiftRight(in_arm.end_time())
+        retreat = ArmMotion("retreat", out_arm, ym.GRIPPER_OPEN_M)
+        # Lifted clear of the arm's obstacles; the object itself starts touching its neighbours
+        # (a packed table) and slides up along them, so it is checked from the lift's top on.
+        kin.set_fingers(held_opening)
+        up_arm, q_lifted = tip_line(kin, grasp_B, lifted_B, f.approach_B, f.fingers_B, q_grasp, timing, clear)
+        lift = ArmMotion("lift", up_arm, ym.GRIPPER_CLOSED_M)
+        to_carry_path = joint_path([q_lifted, tuck_configuration(kin, q_lifted[0], carry, grasp),
+                                    carry_configuration(kin, carry, grasp)], timing)
+        to_carry = ArmMotion.joined("to_carry", to_carry_path, q_lifted, ym.GRIPPER_CLOSED_M, timing)
+        held_box_G = None
+        if object_box_W is not None:
+            X_WG = f.X_WB @ kin.tip_in_base(q_grasp)
+            held_box_G = object_box_W.moved(X_WG.inverse())
 
-    top_B = f.height_B(table_top_z)
-    check_clear(kin, to_pre_grasp, top_B + grasp.clearance_m, "the tip")
-    hang = grasp_W[2] - table_top_z  # from the tip down to the object's bottom
-    check_clear(kin, to_carry, top_B + hang + grasp.clearance_m, "the object's bottom")
-    return PickPlan(to_pre_grasp, approach, lift, to_carry, retreat, grasp_W, f.approach_W, float(grasp_W[2] - cz))
+        top_B = f.height_B(table_top_z)
+        check_clear(kin, to_pre_grasp, top_B + grasp.clearance_m, "the tip")
+        hang = grasp_W[2] - table_top_z  # from the tip down to the object's bottom
+        check_clear(kin, to_carry, top_B + hang + grasp.clearance_m, "the object's bottom")
+        if obstacles.any:
+            obstacles.check(to_pre_grasp, ym.GRIPPER_OPEN_M)
+            obstacles.check(to_carry, held_opening, held_box_G)
+    return PickPlan(to_pre_grasp, approach, lift, to_carry, retreat, grasp_W, f.approach_W, float(grasp_W[2] - cz),
+                    held_box_G)
 
 
 def plan_place(kin: YoubotKinematics, base_pose_xyyaw, place_center_W, approach_yaw_W: float,
                table_top_z: float, start_q, grasp_offset_z_m: float | None = None,
                grasp: SideGrasp = SideGrasp(), carry: CarryPose = CarryPose(),
-               timing: MotionTiming = MotionTiming()) -> PlacePlan:
-    """Putting a held object down upright with its centre at `place_center_W` (world, m: the
-    spot's x, y and the table top plus half the object's height), from the arm's current
-    angles `start_q` (the carry pose, usually). The object is held `grasp_offset_z_m` below
-    the tip (PickPlan.grasp_offset_z_m; None: as plan_pick grasps, the tip at its centre or
-    raised to `min_height_above_table_m` over its bottom).
+               timing: MotionTiming = MotionTiming(), obstacles_W=(), held_box_G: ObstacleBox | None = None,
+               held_opening_m: float = ym.GRIPPER_CLOSED_M) -> PlacePlan:
+    """Putting a held object down with its centre at `place_center_W` (world, m: the spot's x,
+    y and the table top plus half the object's height as it is held: upright after a side
+    grasp of an upright object, lying after a grasp of a lying one), from the arm's current
+    angles `start_q` (the carry pose, usually), with the grasp it was picked with. The object
+    is held `grasp_offset_z_m` below the tip (PickPlan.grasp_offset_z_m; None: as plan_pick
+    grasps, the tip at its centre or raised to `min_height_above_table_m` over its bottom).
+    With `obstacles_W` (world: objects already on the table), the motions keep clear of them,
+    the held object too if its box is given (`held_box_G`, PickPlan.held_box_G) and the
+    fingers at `held_opening_m` while they hold it.
     - to_pre_place: joint space through the tuck to `lower_m` above the place pose; closed.
     - lower: straight down until the object's bottom is `place_gap_m` above the top; closed.
     - retreat: back out along the approach `approach_m`, then up `retreat_up_m`; open (the
@@ -278,24 +383,33 @@ def plan_place(kin: YoubotKinematics, base_pose_xyyaw, place_center_W, approach_
     out_W = back_W + [0.0, 0.0, grasp.retreat_up_m]
     above_B, placed_B, back_B, out_B = (f.point_B(p) for p in (above_W, placed_W, back_W, out_W))
 
-    q_above = kin.solve(above_B, f.approach_B, f.fingers_B)
-    start_q = np.asarray(start_q, dtype=float)
-    to_pre = _through_the_tuck(kin, start_q, q_above, carry, grasp, timing)
-    to_pre_place = ArmMotion.joined("to_pre_place", to_pre, start_q, ym.GRIPPER_CLOSED_M, timing)
-    down_arm, q_placed = tip_line(kin, above_B, placed_B, f.approach_B, f.fingers_B, q_above, timing)
-    lower = ArmMotion("lower", down_arm, ym.GRIPPER_CLOSED_M)
-    back_arm, q_back = tip_line(kin, placed_B, back_B, f.approach_B, f.fingers_B, q_placed, timing)
-    up_arm, q_out = tip_line(kin, back_B, out_B, f.approach_B, f.fingers_B, q_back, timing)
-    retreat = ArmMotion("retreat", join([back_arm, up_arm]), ym.GRIPPER_OPEN_M)
-    rest = np.array(ym.REST_POSE_RAD)
-    to_rest_path = joint_path([q_out, tuck_configuration(kin, q_out[0], carry, grasp),
-                               tuck_configuration(kin, 0.0, carry, grasp), rest], timing)
-    to_rest = ArmMotion.joined("to_rest", to_rest_path, q_out, ym.GRIPPER_OPEN_M, timing)
+    with _Obstacles(kin, f, obstacles_W, grasp) as obstacles:
+        clear = obstacles.ik_clearance_m
+        kin.set_fingers(held_opening_m)
+        kin.set_held(held_box_G)
+        q_above = kin.solve(above_B, f.approach_B, f.fingers_B, min_clearance_m=clear)
+        start_q = np.asarray(start_q, dtype=float)
+        to_pre = _through_the_tuck(kin, start_q, q_above, carry, grasp, timing)
+        to_pre_place = ArmMotion.joined("to_pre_place", to_pre, start_q, ym.GRIPPER_CLOSED_M, timing)
+        down_arm, q_placed = tip_line(kin, above_B, placed_B, f.approach_B, f.fingers_B, q_above, timing, clear)
+        lower = ArmMotion("lower", down_arm, ym.GRIPPER_CLOSED_M)
+        kin.set_fingers(ym.GRIPPER_OPEN_M)
+        kin.set_held(None)
+        back_arm, q_back = tip_line(kin, placed_B, back_B, f.approach_B, f.fingers_B, q_placed, timing, clear)
+        up_arm, q_out = tip_line(kin, back_B, out_B, f.approach_B, f.fingers_B, q_back, timing, clear)
+        retreat = ArmMotion("retreat", join([back_arm, up_arm]), ym.GRIPPER_OPEN_M)
+        rest = np.array(ym.REST_POSE_RAD)
+        to_rest_path = joint_path([q_out, tuck_configuration(kin, q_out[0], carry, grasp),
+                                   tuck_configuration(kin, 0.0, carry, grasp), rest], timing)
+        to_rest = ArmMotion.joined("to_rest", to_rest_path, q_out, ym.GRIPPER_OPEN_M, timing)
 
-    top_B = f.height_B(table_top_z)
-    hang = placed_W[2] - grasp.place_gap_m - table_top_z  # from the tip down to the object's bottom
-    check_clear(kin, to_pre_place, top_B + hang + grasp.clearance_m, "the object's bottom")
-    check_clear(kin, to_rest, top_B + grasp.clearance_m, "the tip")
+        top_B = f.height_B(table_top_z)
+        hang = placed_W[2] - grasp.place_gap_m - table_top_z  # from the tip down to the object's bottom
+        check_clear(kin, to_pre_place, top_B + hang + grasp.clearance_m, "the object's bottom")
+        check_clear(kin, to_rest, top_B + grasp.clearance_m, "the tip")
+        if obstacles.any:
+            obstacles.check(to_pre_place, held_opening_m, held_box_G)
+            obstacles.check(to_rest, ym.GRIPPER_OPEN_M)
     return PlacePlan(to_pre_place, lower, retreat, to_rest, placed_W, f.approach_W)
 
 

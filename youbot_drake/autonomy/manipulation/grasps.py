@@ -1,0 +1,271 @@
+"""Which grasps an object offers and which of them its neighbours leave free: the grasp options
+of an upright, lying or tilted box or an upright cylinder, the 2-D test that a neighbour stands
+in the fingers' or the palm's way, and the pick order of a packed table (the most accessible
+object first).
+
+Everything is world frame, m and rad, from what the robot estimated: each object's box
+(`ObstacleBox`: centre, rotation, half sizes; an upright cylinder as its bounding box) and its
+shape. A grasp option is what `pick_and_place.plan_pick` needs besides the base pose: the kind
+("side" or "top", GRASP_KINDS), the approach's yaw, the point the tip closes on and the width
+across the fingers. The fingers always close horizontally, across the approach (a 5-joint arm
+holds them so at J4 = 0), so an object offers a grasp across each of its horizontal dimensions
+that fits the gripper, approached along the two horizontal directions at right angles to it:
+- an upright box: across either side of its base, four approaches;
+- a lying box (its long axis horizontal): across its width (the two vertical long faces),
+  approached along the long axis; and across its length (the two square end faces, its short
+  faces) where the length fits between the open pads (0.06 m: yes; 0.14 m: no), approached
+  across the long axis;
+- a tilted box (turned about a horizontal axis): across the two faces that stay vertical,
+  those whose normal is the tilt axis (0.05 m apart for the course's box), approached at right
+  angles to that axis; its other faces slope and would squeeze it out of the fingers;
+- an upright cylinder: across its diameter from any direction (every 30 deg here).
+Why these and the test below are plain geometry and not the arm's IK: the order is decided for
+a whole table at once, before the base has gone anywhere; the plan of the chosen grasp then
+checks the arm itself against the obstacles (plan_pick with obstacles_W).
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import math
+
+import numpy as np
+
+from youbot_drake import planar
+from youbot_drake import youbot_model as ym
+from youbot_drake.autonomy.manipulation.base_placement import base_pose_beside
+from youbot_drake.autonomy.manipulation.kinematics import ObstacleBox
+from youbot_drake.autonomy.manipulation.pick_and_place import GRASP_KINDS, tip_height_for
+
+KINDS = ("upright_box", "lying_box", "tilted_box", "cylinder")
+# A box axis within this of the vertical is vertical, within this of the horizontal horizontal.
+AXIS_TOLERANCE_RAD = math.radians(10.0)
+# The gripper's build as the blocking test sees it (models/youbot/youbot.sdf): the pads are
+# 0.012 m thick across the fingers, 0.045 m along the approach, 0.025 m across both; the palm
+# is 0.10 m across the fingers, 0.05 m thick, 0.041-0.081 m behind the tip.
+PAD_THICKNESS_M = 0.012
+PAD_HALF_LENGTH_M = 0.0225
+PAD_HALF_WIDTH_M = 0.0125
+PALM_NEAR_M, PALM_FAR_M = 0.041, 0.081
+PALM_HALF_WIDTH_M, PALM_HALF_THICKNESS_M = 0.05, 0.025
+# Width left between the open pads and the object on each side at the least (m): a 0.06 m box
+# leaves 5 mm in the 0.07 m opening.
+FIT_MARGIN_M = 0.004
+# Cylinders are offered approaches this far apart (rad).
+CYLINDER_STEP_RAD = math.radians(30.0)
+
+
+@dc.dataclass(frozen=True)
+class GraspOption:
+    """One way to take an object: `kind` (a GRASP_KINDS key), the approach's world yaw (rad),
+    the point the tip closes on (`target_W`: x, y and the object's centre height; plan_pick
+    raises it over the table if need be) and the width across the fingers (m)."""
+
+    kind: str
+    approach_yaw_rad: float
+    target_W: tuple
+    width_m: float
+
+
+@dc.dataclass(frozen=True)
+class Accessibility:
+    """An object's grasp options on its table: all of them, the ones neither blocked nor asking
+    the base to stand inside the table (`free`), and the neighbours (indices into the list
+    given) standing in the way of at least one option the base could stand for."""
+
+    index: int
+    options: tuple
+    free: tuple
+    blocking: frozenset
+
+
+def object_kind(box: ObstacleBox, shape: str) -> str:
+    """"cylinder" (upright), or for a box "upright_box" (its longest axis vertical, or a cube's
+    any), "lying_box" (its longest axis horizontal, another vertical) or "tilted_box" (no axis
+    vertical). Raises ValueError for another shape."""
+    if shape == "cylinder":
+        return "cylinder"
+    if shape != "box":
+        raise ValueError(f"object_kind: shape: expected 'box' or 'cylinder', got {shape!r}")
+    R = box.pose().rotation().matrix()
+    up = np.abs(R[2])  # each box axis' vertical component
+    vertical = np.flatnonzero(up > math.cos(AXIS_TOLERANCE_RAD))
+    if vertical.size == 0:
+        return "tilted_box"
+    sizes = np.array(box.half_sizes_m)
+    return "upright_box" if sizes[vertical[0]] >= sizes.max() - 1e-6 else "lying_box"
+
+
+def _horizontal_axes(box: ObstacleBox):
+    """(unit horizontal direction, full size along it) of each box axis that is horizontal."""
+    R = box.pose().rotation().matrix()
+    return [(R[:2, k] / np.linalg.norm(R[:2, k]), 2 * box.half_sizes_m[k])
+            for k in range(3) if abs(R[2, k]) < math.sin(AXIS_TOLERANCE_RAD)]
+
+
+def _extent_along(box: ObstacleBox, direction_xy) -> float:
+    """The box's half extent along a horizontal unit direction (m)."""
+    R = box.pose().rotation().matrix()
+    d = np.array([direction_xy[0], direction_xy[1], 0.0])
+    return float(np.sum(np.abs(R.T @ d) * np.array(box.half_sizes_m)))
+
+
+def _palm_reach_m(pitch_rad: float) -> tuple[float, float]:
+    """How far behind the tip (horizontally) the palm's front edge is, and how high above the tip
+    its lowest edge is (m), with the approach pitched down `pitch_rad`."""
+    return (PALM_NEAR_M * math.cos(pitch_rad) - PALM_HALF_THICKNESS_M * math.sin(pitch_rad),
+            PALM_NEAR_M * math.sin(pitch_rad) - PALM_HALF_THICKNESS_M * math.cos(pitch_rad))
+
+
+def _tip_height(box: ObstacleBox, table_top_z: float, kind: str) -> float:
+    return tip_height_for(box.center[2], table_top_z, GRASP_KINDS[kind][0])
+
+
+def grasp_options(box: ObstacleBox, shape: str, table_top_z: float, kinds=("side", "top")) -> list[GraspOption]:
+    """The object's grasp options (module docstring), each with every kind in `kinds` (the
+    preferred first). Where the palm would come down on the object (it reaches higher than
+    the palm's lowest edge at the grasp), the tip stops short of the centre with the palm 5 mm
+    outside the object's near side; if the pads would then hold less than half their length
+    of it, that option is left out."""
+    center = np.array(box.center)
+    top_z = center[2] + float(np.abs(box.pose().rotation().matrix()[2]) @ np.array(box.half_sizes_m))
+    if shape == "cylinder":
+        yaws = np.arange(0.0, 2 * math.pi, CYLINDER_STEP_RAD)
+        return [GraspOption(k, float(a), tuple(center), 2 * box.half_sizes_m[0]) for a in yaws for k in kinds]
+    options = []
+    for axis, size in _horizontal_axes(box):
+        if size > ym.GRIPPER_OPEN_M - 2 * FIT_MARGIN_M:
+            continue
+        across = math.atan2(axis[1], axis[0]) + math.pi / 2
+        for a in (across, across + math.pi):
+            bearing = np.array([math.cos(a), math.sin(a)])
+            for kind in kinds:
+                pitch = GRASP_KINDS[kind][0].pitch_down_rad
+                palm_back, palm_up = _palm_reach_m(pitch)
+                shift, extent = 0.0, _extent_along(box, bearing)
+                if _tip_height(box, table_top_z, kind) + palm_up < top_z + 0.003:
+                    shift = max(0.0, extent + 0.005 - palm_back)
+                if extent - shift < PAD_HALF_LENGTH_M * math.cos(pitch):
+                    continue
+                target = (*(center[:2] - shift * bearing), center[2])
+                options.append(GraspOption(kind, float(math.remainder(a, 2 * math.pi)), target, float(size)))
+    return options
+
+
+# ---------------------------------------------------------------- the 2-D blocking test
+
+
+def _rectangle(center_xy, axis_xy, half_along: float, half_across: float) -> np.ndarray:
+    """The corners (4 x 2) of a rectangle with one side along the unit `axis_xy`."""
+    u = np.asarray(axis_xy, dtype=float)
+    v = np.array([-u[1], u[0]])
+    c = np.asarray(center_xy, dtype=float)
+    return np.array([c + sa * half_along * u + sb * half_across * v for sa, sb in ((1, 1), (-1, 1), (-1, -1), (1, -1))])
+
+
+def footprint(box: ObstacleBox, margin_m: float = 0.0) -> np.ndarray:
+    """The box seen from above: the corners of its projection's bounding polygon (its eight
+    corners' x, y; the separating-axis test below needs only their convex hull's edges, and
+    takes all pairs' directions), grown by `margin_m` along each box axis."""
+    X = box.pose()
+    h = np.array(box.half_sizes_m) + margin_m
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
+    return (X.rotation().matrix() @ corners.T).T[:, :2] + np.array(box.center[:2])
+
+
+def _convex_overlap(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether two convex point sets (N x 2) overlap, by the separating-axis test over the
+    directions of every pair of points of each (enough for their hulls' edges)."""
+    for points in (a, b):
+        d = points[None, :, :] - points[:, None, :]
+        normals = np.stack([-d[..., 1], d[..., 0]], axis=-1).reshape(-1, 2)
+        normals = normals[np.linalg.norm(normals, axis=1) > 1e-9]
+        pa, pb = a @ normals.T, b @ normals.T
+        if np.any((pa.max(axis=0) < pb.min(axis=0)) | (pb.max(axis=0) < pa.min(axis=0))):
+            return False
+    return True
+
+
+def _top_z(box: ObstacleBox) -> float:
+    return box.center[2] + float(np.abs(box.pose().rotation().matrix()[2]) @ np.array(box.half_sizes_m))
+
+
+def blockers(option: GraspOption, neighbours, table_top_z: float, approach_m: float | None = None,
+             margin_m: float = 0.003) -> list[int]:
+    """The indices of the neighbours (ObstacleBox) standing in the way of a grasp option: in
+    the strip each open pad sweeps from the pre-grasp to the grasp (higher than the pads'
+    bottom) or under the palm at the grasp (higher than its lowest edge), footprints grown by
+    `margin_m`. Conservative: the pads are taken at the grasp's height all along."""
+    grasp = GRASP_KINDS[option.kind][0]
+    approach_m = grasp.approach_m if approach_m is None else approach_m
+    p = grasp.pitch_down_rad
+    b = np.array([math.cos(option.approach_yaw_rad), math.sin(option.approach_yaw_rad)])
+    n = np.array([-b[1], b[0]])
+    tip = np.array(option.target_W[:2])
+    tip_z = tip_height_for(option.target_W[2], table_top_z, grasp)
+    pad_half_len = PAD_HALF_LENGTH_M * math.cos(p) + PAD_HALF_WIDTH_M * math.sin(p)
+    pad_bottom = tip_z - PAD_HALF_LENGTH_M * math.sin(p) - PAD_HALF_WIDTH_M * math.cos(p)
+    back = approach_m * math.cos(p)
+    offset = ym.GRIPPER_OPEN_M / 2 + PAD_THICKNESS_M / 2
+    pads = [_rectangle(tip + s * offset * n - b * back / 2, b, back / 2 + pad_half_len, PAD_THICKNESS_M / 2)
+            for s in (1, -1)]
+    palm_back, palm_up = _palm_reach_m(p)
+    palm_depth = (PALM_FAR_M - PALM_NEAR_M) * math.cos(p) + 2 * PALM_HALF_THICKNESS_M * math.sin(p)
+    palm = _rectangle(tip - b * (palm_back + palm_depth / 2), b, palm_depth / 2, PALM_HALF_WIDTH_M)
+    out = []
+    for i, other in enumerate(neighbours):
+        shape, top = footprint(other, margin_m), _top_z(other) + margin_m
+        in_pads = top > pad_bottom and any(_convex_overlap(pad, shape) for pad in pads)
+        under_palm = top > tip_z + palm_up and _convex_overlap(palm, shape)
+        if in_pads or under_palm:
+            out.append(i)
+    return out
+
+
+def standable(option: GraspOption, table_xy, table_radius_m: float) -> bool:
+    """Whether the base can stand for the option beside the table (base_pose_beside at the
+    kind's reach, either side)."""
+    reach = GRASP_KINDS[option.kind][0].base_reach_m
+    for side in ("left", "right"):
+        try:
+            base_pose_beside(table_xy, option.target_W, option.approach_yaw_rad, reach_m=reach,
+                             table_radius_m=table_radius_m, side=side)
+            return True
+        except ValueError:
+            pass
+    return False
+
+
+def accessibility(objects, table_xy, table_top_z: float, table_radius_m: float = 0.4,
+                  kinds=("side", "top")) -> list[Accessibility]:
+    """Each object's options on its table (objects: (ObstacleBox, shape) pairs, world frame),
+    the others being its neighbours."""
+    out = []
+    for i, (box, shape) in enumerate(objects):
+        others = [o for j, (o, _) in enumerate(objects) if j != i]
+        index_of = [j for j in range(len(objects)) if j != i]
+        options = grasp_options(box, shape, table_top_z, kinds)
+        free, blocking = [], set()
+        for option in options:
+            if not standable(option, table_xy, table_radius_m):
+                continue
+            hit = blockers(option, others, table_top_z)
+            blocking.update(index_of[k] for k in hit)
+            if not hit:
+                free.append(option)
+        out.append(Accessibility(i, tuple(options), tuple(free), frozenset(blocking)))
+    return out
+
+
+def pick_order(objects, table_xy, table_top_z: float, table_radius_m: float = 0.4,
+               kinds=("side", "top")) -> list[Accessibility]:
+    """The objects' accessibility, the most accessible first: those with a free option before
+    those with none, then the fewest neighbours in the way of its options, then the larger
+    share of its options free. Ties keep the order given. Pick the first, then order again
+    without it: its neighbours may come free."""
+    entries = accessibility(objects, table_xy, table_top_z, table_radius_m, kinds)
+
+    def key(e: Accessibility):
+        return (not e.free, len(e.blocking), -len(e.free) / max(1, len(e.options)))
+
+    return sorted(entries, key=key)
