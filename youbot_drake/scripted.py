@@ -20,11 +20,11 @@ import numpy as np
 
 from youbot_drake import ticks
 from youbot_drake import youbot_model as ym
-from youbot_drake.autonomy.manipulation import base_placement
+from youbot_drake.autonomy.manipulation import base_placement, grasps
 from youbot_drake.autonomy.manipulation.base_placement import BasePose, base_pose_beside
 from youbot_drake.autonomy.manipulation.grasp_controller import GraspController, GraspRequest
-from youbot_drake.autonomy.manipulation.kinematics import YoubotKinematics
-from youbot_drake.autonomy.manipulation.pick_and_place import PickPlan, plan_pick
+from youbot_drake.autonomy.manipulation.kinematics import ObstacleBox, YoubotKinematics
+from youbot_drake.autonomy.manipulation.pick_and_place import GRASP_KINDS, PickPlan, plan_pick
 
 
 def scripted_motion(t: float):
@@ -279,3 +279,171 @@ def run_grasp(object_name: str, scenario=None, time_step_s: float | None = None,
     return GraspRecord(object_name, base, request, stages, end_s, plan, np.array(log["t"]), np.array(log["in_tip"]),
                        np.array(log["opening"]), np.array(log["z"]), np.array(log["on_house"]), robot_contacts,
                        moved, tilted, drift[0], wall)
+
+
+# ---------------------------------------------------------------------------------------
+# The packed table: a pick chosen by the robot's own grasp options and pick order, with the
+# other objects as obstacles, then a place; object poses from ground truth
+
+
+def object_box(obj, X_WO=None) -> ObstacleBox:
+    """A scenario object's box (world; a cylinder as its bounding box), at its scenario pose or
+    at `X_WO` (a RigidTransform: where the simulation has it now)."""
+    from pydrake.math import RigidTransform, RollPitchYaw
+
+    X = X_WO if X_WO is not None else RigidTransform(RollPitchYaw(np.radians(obj.rpy_deg)), obj.xyz_m)
+    return ObstacleBox.of(X.translation(), X.rotation(), np.array(obj.size_m) / 2)
+
+
+def table_boxes(scenario, table_name: str, poses=None):
+    """(names, [(ObstacleBox, shape)]) of a table's objects, at their scenario poses or at the
+    poses given by name (`poses`: name -> RigidTransform)."""
+    objects = [o for o in scenario.house.objects if o.table == table_name]
+    return ([o.name for o in objects],
+            [(object_box(o, None if poses is None else poses[o.name]), o.shape) for o in objects])
+
+
+def choose_pick(scenario, table_name: str, object_name: str | None = None, kinds=("side", "top")):
+    """The robot's choice on a table from ground truth: the object (the first of
+    grasps.pick_order, or `object_name`) and its first free grasp option, with the table.
+    Raises ValueError if that object has no free option."""
+    table = next(t for t in scenario.house.tables if t.name == table_name)
+    names, objects = table_boxes(scenario, table_name)
+    order = grasps.pick_order(objects, table.center_xy, table.height_m, table.diameter_m / 2, kinds)
+    entry = order[0] if object_name is None else next(e for e in order if names[e.index] == object_name)
+    if not entry.free:
+        raise ValueError(f"{names[entry.index]} on {table_name} has no free grasp option "
+                         f"(blocked by {', '.join(sorted(names[j] for j in entry.blocking))})")
+    return names[entry.index], entry.free[0], table
+
+
+@dc.dataclass
+class PickPlaceRecord:
+    """What a scripted pick and place did (ground truth), sampled at every control step: time,
+    the object's position in the gripper_tip frame, the measured opening, the controller's
+    status; the statuses' first ticks (`stage_start_s`, keyed by the busy stage or the end
+    state), the pick's and the place's requests, the robot-body contacts seen, how far the
+    other objects moved, and the object's final pose."""
+
+    object_name: str
+    option: grasps.GraspOption
+    pick: GraspRequest
+    place: GraspRequest
+    stage_start_s: dict
+    times_s: np.ndarray
+    object_in_tip_m: np.ndarray
+    opening_m: np.ndarray
+    states: list
+    robot_contacts: set
+    others_moved_m: dict
+    final_pose: object
+    wall_time_s: float
+
+    def slip_m(self, from_stage: str, to_stage: str) -> float:
+        """How far the object moved in the gripper_tip frame between the first steps of two
+        stages (e.g. "lift" and "lower": from the grasp closed to the place's start)."""
+        i = int(np.flatnonzero(self.times_s >= self.stage_start_s[from_stage])[0])
+        j = int(np.flatnonzero(self.times_s >= self.stage_start_s[to_stage])[0])
+        return float(np.linalg.norm(self.object_in_tip_m[j] - self.object_in_tip_m[i]))
+
+
+def run_packed_pick_and_place(table_name: str = "Table2", object_name=None,
+                              kinds=("side", "top"), scenario=None, settle_s: float = 0.5,
+                              max_s: float = 60.0) -> PickPlaceRecord:
+    """house_2022's packed table: the robot stands where base_pose_beside puts it for the
+    chosen grasp (choose_pick), the objects settle (`settle_s`), the GraspController picks the
+    object with the others' boxes as obstacles (poses from the simulation, ground truth), then
+    places it on the target table, lying as it lay, and goes to rest. The target table is
+    moved to the base's other side, where a spot base_placement.PLACE_RADIUS_M from its centre
+    is as far from the J0 axis as the object was (driving there is the planner's part, not
+    this test's). Raises RuntimeError if a stage ends otherwise or takes over `max_s`."""
+    from youbot_drake.station.scenario import load_scenario
+
+    scenario = scenario or load_scenario("house_2022")
+    name, option, table = choose_pick(scenario, table_name, object_name, kinds)
+    grasp, _ = GRASP_KINDS[option.kind]
+    base = base_pose_beside(table.center_xy, option.target_W, option.approach_yaw_rad, reach_m=grasp.base_reach_m,
+                            table_radius_m=table.diameter_m / 2)
+    target = next(t for t in scenario.house.tables if t.role == "target")
+    outward = -np.array([math.cos(option.approach_yaw_rad), math.sin(option.approach_yaw_rad)])
+    target.center_xy = list(base.arm_base_xy() + (grasp.base_reach_m + base_placement.PLACE_RADIUS_M) * outward)
+    scenario.robot_start.xy_m = [base.x_m, base.y_m]
+    scenario.robot_start.yaw_deg = base.yaw_deg
+    sim, station, controller = arm_scene(scenario)
+    controller_context = controller.GetMyMutableContextFromRoot(sim.context)
+    status = controller.GetOutputPort("status")
+    request_port = controller.GetInputPort("request")
+    plant, plant_context = sim.plant, sim.plant_context
+    youbot = plant.GetModelInstanceByName(ym.MODEL_NAME)
+    robot = set(plant.GetBodyIndices(youbot))
+    body = plant.GetBodyByName(name)
+    tip = plant.GetFrameByName(ym.GRIPPER_TIP_FRAME, youbot)
+    names = [o.name for o in scenario.house.objects if o.table == table_name]
+    opening = station.GetOutputPort("youbot.gripper_opening_measured")
+    contacts = station.GetOutputPort("ground_truth.contact_results")
+    query = station.GetOutputPort("ground_truth.query_object")
+    pose_port = station.GetOutputPort("ground_truth.youbot_pose")
+    period = scenario.control_period_s
+    log = {k: [] for k in ("t", "in_tip", "opening", "state")}
+    robot_contacts, stages = set(), {}
+
+    def sample(sim):
+        X_WO = body.EvalPoseInWorld(plant_context)
+        log["t"].append(sim.time)
+        log["in_tip"].append((tip.CalcPoseInWorld(plant_context).inverse() @ X_WO).translation())
+        log["opening"].append(opening.Eval(sim.station_context)[0])
+        now = status.Eval(controller_context)
+        log["state"].append(now)
+        inspector = query.Eval(sim.station_context).inspector()
+        for a, b in _bodies_in_contact(plant, contacts.Eval(sim.station_context), inspector):
+            if a in robot or b in robot:
+                mine, other = (a, b) if a in robot else (b, a)
+                robot_contacts.add((plant.get_body(mine).name(), plant.get_body(other).name()))
+        if now.state != "idle":
+            stages.setdefault(now.message if now.state == "busy" else now.state,
+                              sim.time - period + ticks.ACTION_S)
+
+    def play(request, until: str):
+        request_port.FixValue(controller_context, request)
+        end = sim.time + max_s
+        sim.advance_to(sim.time + period, sample)
+        while status.Eval(controller_context).state == "busy":
+            if sim.time > end:
+                raise RuntimeError(f"the scripted {request.kind} of {name} is not done after {max_s} s")
+            sim.advance_to(sim.time + period, sample)
+        outcome = status.Eval(controller_context)
+        if outcome.state != until:
+            raise RuntimeError(f"the scripted {request.kind} of {name} ended {outcome.state}: {outcome.message}")
+
+    start = time.perf_counter()
+    sim.advance_to(settle_s, sample)
+    settled = {n: plant.GetBodyByName(n).EvalPoseInWorld(plant_context) for n in names}
+    _, boxes = table_boxes(scenario, table_name, settled)
+    mine = names.index(name)
+    box = boxes[mine][0]
+    # The option again on the settled pose: the same kind and approach, its target moved.
+    now_option = min((o for o in grasps.grasp_options(box, boxes[mine][1], table.height_m, (option.kind,))),
+                     key=lambda o: abs(math.remainder(o.approach_yaw_rad - option.approach_yaw_rad, 2 * math.pi)))
+    obstacles = tuple(b for j, (b, _) in enumerate(boxes) if j != mine)
+    base_now = pose_port.Eval(sim.station_context).copy()
+    pick = GraspRequest(1, "pick", tuple(base_now), tuple(now_option.target_W), now_option.approach_yaw_rad,
+                        now_option.width_m, table.height_m, grasp_kind=option.kind, obstacles=obstacles,
+                        object_box=box)
+    play(pick, "held")
+    # The place: on the target table, the arm reaching it at the same distance, lying as it lay.
+    arm_base = BasePose(*base_now).arm_base_xy()
+    to_table = np.asarray(target.center_xy) - arm_base
+    place_yaw = math.atan2(to_table[1], to_table[0])
+    spot = arm_base + grasp.base_reach_m * np.array([math.cos(place_yaw), math.sin(place_yaw)])
+    lying_half_height = float(np.abs(box.pose().rotation().matrix()[2]) @ np.array(box.half_sizes_m))
+    place = GraspRequest(2, "place", tuple(pose_port.Eval(sim.station_context)), (*spot, target.height_m +
+                         lying_half_height), place_yaw, table_top_z_m=target.height_m)
+    play(place, "placed")
+    play(GraspRequest(3, "rest"), "at_rest")
+    sim.advance_to(sim.time + 1.0, sample)
+    wall = time.perf_counter() - start
+    moved = {n: float(np.linalg.norm(plant.GetBodyByName(n).EvalPoseInWorld(plant_context).translation()
+                                     - settled[n].translation())) for n in names if n != name}
+    return PickPlaceRecord(name, now_option, pick, place, stages, np.array(log["t"]), np.array(log["in_tip"]),
+                           np.array(log["opening"]), log["state"], robot_contacts, moved,
+                           body.EvalPoseInWorld(plant_context), wall)

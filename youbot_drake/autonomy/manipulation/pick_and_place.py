@@ -100,13 +100,17 @@ class SideGrasp:
 @dc.dataclass(frozen=True)
 class TopGrasp(SideGrasp):
     """The side grasp's path pitched 55 deg down (module docstring): the same straight approach
-    and place, from above; the lift is 0.06 m: the wrist stands 0.17 m above the tip, and with
-    a 0.10 m lift the tip reached nowhere (measured: the arm from J1 to J3 is 0.29 m). Picks plan
+    and place, from above; the lift and the place's lowering are 0.06 m: the wrist stands 0.17 m
+    above the tip, and 0.10 m up the tip reached nowhere (measured: the arm from J1 to J3 is
+    0.29 m). Picks plan
     at 0.24-0.36 m from the J0 axis: the base stands at 0.32 m, room for its error either way
     and 0.05 m between the chassis and the table for an object 0.08 m inside the edge."""
 
     pitch_down_rad: float = math.radians(55.0)
     lift_m: float = 0.06
+    lower_m: float = 0.06
+    # Backing out along a 55 deg approach already rises 0.066 m: no more (it would be out of reach).
+    retreat_up_m: float = 0.0
     base_reach_m: float = 0.32
 
 
@@ -369,8 +373,8 @@ def plan_place(kin: YoubotKinematics, base_pose_xyyaw, place_center_W, approach_
     fingers at `held_opening_m` while they hold it.
     - to_pre_place: joint space through the tuck to `lower_m` above the place pose; closed.
     - lower: straight down until the object's bottom is `place_gap_m` above the top; closed.
-    - retreat: back out along the approach `approach_m`, then up `retreat_up_m`; open (the
-      gripper opens before it).
+    - retreat: back out along the approach `approach_m`, then up `retreat_up_m` (if any); open
+      (the gripper opens before it).
     - to_rest: joint space through the tuck to ym.REST_POSE_RAD; open.
     Raises IkFailure or PlanFailure as `plan_pick` does.
     """
@@ -395,8 +399,10 @@ def plan_place(kin: YoubotKinematics, base_pose_xyyaw, place_center_W, approach_
         lower = ArmMotion("lower", down_arm, ym.GRIPPER_CLOSED_M)
         kin.set_fingers(ym.GRIPPER_OPEN_M)
         kin.set_held(None)
-        back_arm, q_back = tip_line(kin, placed_B, back_B, f.approach_B, f.fingers_B, q_placed, timing, clear)
-        up_arm, q_out = tip_line(kin, back_B, out_B, f.approach_B, f.fingers_B, q_back, timing, clear)
+        back_arm, q_out = tip_line(kin, placed_B, back_B, f.approach_B, f.fingers_B, q_placed, timing, clear)
+        up_arm = None
+        if grasp.retreat_up_m > 0:
+            up_arm, q_out = tip_line(kin, back_B, out_B, f.approach_B, f.fingers_B, q_out, timing, clear)
         retreat = ArmMotion("retreat", join([back_arm, up_arm]), ym.GRIPPER_OPEN_M)
         rest = np.array(ym.REST_POSE_RAD)
         to_rest_path = joint_path([q_out, tuck_configuration(kin, q_out[0], carry, grasp),
