@@ -12,7 +12,11 @@ and the slip of the object in the gripper_tip frame from grasp closed to the top
 straight lift (`slip_lift_mm`) and to the end of the hold in the carry pose (`slip_mm`; the
 swing into the carry pose shifts the object in the pads by about a millimetre).
 Last, the wall time of planning a pick and a place alone, and of each IK solve in them
-(`plan_times`).
+(`plan_times`); the same for the packed table 2's purpleRectangle with the side and the top
+grasp, without and with the other four objects as obstacles (`packed_plan_times`: the IK
+solves that keep the clearance are timed apart); and `--packed-runs` runs (default 1) of the
+packed table's pick and place in the station per grasp kind (scripted.run_packed_pick_and_place:
+slip from the lift to the place, where the box was put down, the wall time).
 """
 
 import argparse
@@ -22,10 +26,12 @@ import time
 
 import numpy as np
 
+from youbot_drake import scripted
 from youbot_drake import youbot_model as ym
+from youbot_drake.autonomy.manipulation import grasps
 from youbot_drake.autonomy.manipulation.base_placement import approach_yaw, base_pose_beside, place_spots
 from youbot_drake.autonomy.manipulation.kinematics import YoubotKinematics
-from youbot_drake.autonomy.manipulation.pick_and_place import plan_pick, plan_place
+from youbot_drake.autonomy.manipulation.pick_and_place import GRASP_KINDS, plan_pick, plan_place
 from youbot_drake.scripted import run_grasp
 from youbot_drake.station.scenario import load_scenario
 
@@ -85,10 +91,59 @@ def plan_times(runs: int) -> dict:
             "ik_max_ms": float(np.max(solve_ms))}
 
 
+def packed_plan_times(runs: int) -> dict:
+    """Wall time (ms, median of `runs`) of plan_pick for table 2's purpleRectangle from the rest
+    pose, per grasp kind, without and with the other objects as obstacles, and of the IK solves
+    in them with and without the clearance constraint."""
+    house = load_scenario("house_2022")
+    names, objects = scripted.table_boxes(house, "Table2")
+    mine = names.index("purpleRectangle")
+    box, shape = objects[mine]
+    obstacles = [b for j, (b, _) in enumerate(objects) if j != mine]
+    kin = YoubotKinematics()
+    solve, solve_ms = kin.solve, {"plain": [], "clear": []}
+
+    def timed_solve(*args, **kwargs):
+        start = time.perf_counter()
+        q = solve(*args, **kwargs)
+        which = "clear" if kwargs.get("min_clearance_m") is not None else "plain"
+        solve_ms[which].append((time.perf_counter() - start) * 1e3)
+        return q
+
+    kin.solve = timed_solve
+    out = {}
+    for kind in ("side", "top"):
+        option = next(o for o in grasps.grasp_options(box, shape, 0.185, (kind,))
+                      if round(math.degrees(o.approach_yaw_rad)) == -90)
+        grasp, carry = GRASP_KINDS[kind]
+        base = base_pose_beside([-1.0, -6.0], option.target_W, option.approach_yaw_rad, reach_m=grasp.base_reach_m)
+        for label, obs in (("alone", ()), ("with 4 obstacles", obstacles)):
+            times = []
+            for _ in range(runs):
+                start = time.perf_counter()
+                plan_pick(kin, base, option.target_W, option.approach_yaw_rad, 0.185, ym.REST_POSE_RAD, grasp, carry,
+                          obstacles_W=obs, object_box_W=box, object_width_m=option.width_m)
+                times.append((time.perf_counter() - start) * 1e3)
+            out[f"{kind} {label}"] = statistics.median(times)
+    out["ik_median_ms"] = float(np.median(solve_ms["plain"]))
+    out["ik_with_clearance_median_ms"] = float(np.median(solve_ms["clear"]))
+    out["ik_with_clearance_max_ms"] = float(np.max(solve_ms["clear"]))
+    return out
+
+
+def packed_run(kind: str) -> dict:
+    record = scripted.run_packed_pick_and_place("Table2", kinds=(kind,))
+    final = record.final_pose.translation()
+    return {"object": record.object_name, "slip_mm": record.slip_m("lift", "lower") * 1e3,
+            "placed_off_mm": float(np.linalg.norm(final[:2] - np.array(record.place.target_xyz[:2])) * 1e3),
+            "placed_z_m": float(final[2]), "simulated_s": float(record.times_s[-1]), "wall_time_s": record.wall_time_s}
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--time-step", type=float, default=None, help="plant time step, s (default: the scenario's)")
+    parser.add_argument("--packed-runs", type=int, default=1, help="runs of the packed table per grasp kind")
     parser.add_argument("--out", default="out/bench")
     args = parser.parse_args(argv)
     results = {}
@@ -117,6 +172,19 @@ def main(argv=None):
           f"({plans['ik_solves_per_pick_and_place']} IK solves, median {plans['ik_median_ms']:.2f} ms, "
           f"max {plans['ik_max_ms']:.1f} ms)")
     results["plan_times"] = plans
+    packed = packed_plan_times(max(args.runs, 5))
+    print("  packed table 2, purpleRectangle, plan_pick: " + ", ".join(
+        f"{k} {v:.0f} ms" for k, v in packed.items() if not k.startswith("ik")) +
+        f" (IK median {packed['ik_median_ms']:.2f} ms, with the clearance constraint "
+        f"{packed['ik_with_clearance_median_ms']:.2f} ms, max {packed['ik_with_clearance_max_ms']:.1f} ms)")
+    results["packed_plan_times"] = packed
+    for kind in ("side", "top"):
+        runs = [packed_run(kind) for _ in range(args.packed_runs)]
+        for r in runs:
+            print(f"  packed table 2, {kind} grasp of {r['object']}: slip {r['slip_mm']:.2f} mm from the lift to "
+                  f"the place, put down {r['placed_off_mm']:.1f} mm from the spot at z {r['placed_z_m']:.4f} m; "
+                  f"{r['simulated_s']:.1f} s simulated in {r['wall_time_s']:.0f} s")
+        results[f"packed {kind}"] = runs
     write_report(args.out, "grasp_speed", results)
 
 

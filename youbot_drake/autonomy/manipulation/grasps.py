@@ -117,6 +117,11 @@ def _palm_reach_m(pitch_rad: float) -> tuple[float, float]:
             PALM_NEAR_M * math.sin(pitch_rad) - PALM_HALF_THICKNESS_M * math.cos(pitch_rad))
 
 
+def _top_z(box: ObstacleBox) -> float:
+    """The box's highest point (world z, m)."""
+    return box.center[2] + float(np.abs(box.pose().rotation().matrix()[2]) @ np.array(box.half_sizes_m))
+
+
 def _tip_height(box: ObstacleBox, table_top_z: float, kind: str) -> float:
     return tip_height_for(box.center[2], table_top_z, GRASP_KINDS[kind][0])
 
@@ -128,7 +133,7 @@ def grasp_options(box: ObstacleBox, shape: str, table_top_z: float, kinds=("side
     outside the object's near side; if the pads would then hold less than half their length
     of it, that option is left out."""
     center = np.array(box.center)
-    top_z = center[2] + float(np.abs(box.pose().rotation().matrix()[2]) @ np.array(box.half_sizes_m))
+    top_z = _top_z(box)
     if shape == "cylinder":
         yaws = np.arange(0.0, 2 * math.pi, CYLINDER_STEP_RAD)
         return [GraspOption(k, float(a), tuple(center), 2 * box.half_sizes_m[0]) for a in yaws for k in kinds]
@@ -164,9 +169,8 @@ def _rectangle(center_xy, axis_xy, half_along: float, half_across: float) -> np.
 
 
 def footprint(box: ObstacleBox, margin_m: float = 0.0) -> np.ndarray:
-    """The box seen from above: the corners of its projection's bounding polygon (its eight
-    corners' x, y; the separating-axis test below needs only their convex hull's edges, and
-    takes all pairs' directions), grown by `margin_m` along each box axis."""
+    """The box seen from above: its eight corners' x, y (8 x 2; their convex hull is its
+    shadow), the box grown by `margin_m` along each of its axes."""
     X = box.pose()
     h = np.array(box.half_sizes_m) + margin_m
     corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
@@ -184,10 +188,6 @@ def _convex_overlap(a: np.ndarray, b: np.ndarray) -> bool:
         if np.any((pa.max(axis=0) < pb.min(axis=0)) | (pb.max(axis=0) < pa.min(axis=0))):
             return False
     return True
-
-
-def _top_z(box: ObstacleBox) -> float:
-    return box.center[2] + float(np.abs(box.pose().rotation().matrix()[2]) @ np.array(box.half_sizes_m))
 
 
 def blockers(option: GraspOption, neighbours, table_top_z: float, approach_m: float | None = None,

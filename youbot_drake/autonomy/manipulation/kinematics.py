@@ -99,7 +99,10 @@ class YoubotKinematics:
     the seed puts each solution on the edge of the allowed cone, so a 2 deg tolerance left
     the grasp and the carry pose up to 4 deg apart in pitch, and a held object tilted by that.
     Its plant context is scratch space: each query sets the joints it reads first, so no
-    answer depends on the ones before (a system holding it keeps no run's state in it).
+    answer depends on the ones before (a system holding it keeps no run's state in it). The
+    obstacles, the held object and the fingers' opening are the exception: they stay as the
+    last `set_obstacles`, `set_held` and `set_fingers` left them, and the plans that set them
+    (pick_and_place) take them off again (none, nothing held, fingers shut) when done.
     """
 
     def __init__(self, position_tolerance_m: float = 5e-4, angle_tolerance_rad: float = math.radians(0.2)):
