@@ -397,10 +397,11 @@ def test_a_lying_box_from_the_packed_table_is_picked_and_put_down_lying(packed_r
     slip = run.slip_m("lift", "lower")
     X = run.final_pose
     target = np.array(run.place.target_xyz)
-    print(f"\n{run.option.kind} grasp of {run.object_name}: held at {run.opening_m[run.times_s >= run.stage_start_s['lift']][0] * 1e3:.1f} mm, "
-          f"slip {slip * 1e3:.2f} mm from the lift to the place; put down {np.linalg.norm(X.translation() - target) * 1e3:.1f} mm "
-          f"from the spot; neighbours moved {max(run.others_moved_m.values()) * 1e3:.2f} mm at most; "
-          f"{run.wall_time_s:.0f} s wall")
+    held_mm = run.opening_m[run.times_s >= run.stage_start_s["lift"]][0] * 1e3
+    off_mm = np.linalg.norm(X.translation() - target) * 1e3
+    print(f"\n{run.option.kind} grasp of {run.object_name}: held at {held_mm:.1f} mm, slip {slip * 1e3:.2f} mm "
+          f"from the lift to the place; put down {off_mm:.1f} mm from the spot; neighbours moved "
+          f"{max(run.others_moved_m.values()) * 1e3:.2f} mm at most; {run.wall_time_s:.0f} s wall")
     assert run.object_name == "purpleRectangle"
     assert [s for s in ("held", "placed", "at_rest") if s in run.stage_start_s] == ["held", "placed", "at_rest"]
     assert slip < 3e-3
@@ -411,3 +412,21 @@ def test_a_lying_box_from_the_packed_table_is_picked_and_put_down_lying(packed_r
     # Only the fingers touched anything, and only the box; its neighbours stayed put.
     assert run.robot_contacts == {(finger, "purpleRectangle") for finger in ym.FINGER_LINKS}
     assert max(run.others_moved_m.values()) < 0.002
+
+
+def test_a_box_from_kind_and_yaw_is_the_box_of_its_rotation(table2):
+    made = {
+        "blueRectangle": grasps.box_of(table2["blueRectangle"][0].center, [0.05, 0.05, 0.14], "lying_box", 0.0),
+        "whiteRectangle": grasps.box_of(table2["whiteRectangle"][0].center, [0.05, 0.05, 0.08], "tilted_box", 0.0,
+                                        math.radians(45.0)),
+        "purpleCylinder": grasps.box_of(table2["purpleCylinder"][0].center, [0.05, 0.05, 0.10], "cylinder"),
+    }
+    for name, box in made.items():
+        truth, shape = table2[name]
+        assert grasps.object_kind(box, shape) == grasps.object_kind(truth, shape)
+        # The same solid: the same corners, in some order.
+        a, b = (np.sort(np.round(grasps.footprint(x), 6), axis=0) for x in (box, truth))
+        np.testing.assert_allclose(a, b, atol=1e-6)
+        assert grasps._top_z(box) == pytest.approx(grasps._top_z(truth))
+    with pytest.raises(ValueError, match="kind"):
+        grasps.box_of([0, 0, 0], [0.05, 0.05, 0.05], "sphere")

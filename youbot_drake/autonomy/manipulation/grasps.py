@@ -30,8 +30,8 @@ import dataclasses as dc
 import math
 
 import numpy as np
+from pydrake.math import RotationMatrix
 
-from youbot_drake import planar
 from youbot_drake import youbot_model as ym
 from youbot_drake.autonomy.manipulation.base_placement import base_pose_beside
 from youbot_drake.autonomy.manipulation.kinematics import ObstacleBox
@@ -94,6 +94,24 @@ def object_kind(box: ObstacleBox, shape: str) -> str:
         return "tilted_box"
     sizes = np.array(box.half_sizes_m)
     return "upright_box" if sizes[vertical[0]] >= sizes.max() - 1e-6 else "lying_box"
+
+
+def box_of(center_W, sizes_m, kind: str, yaw_rad: float = 0.0, tilt_rad: float = 0.0) -> ObstacleBox:
+    """An object's box from an estimate that gives its kind and yaw rather than a rotation:
+    `sizes_m` along the box's own x, y, z (z its long side; for a cylinder diameter, diameter,
+    height), `yaw_rad` the world yaw of its x axis (an upright box or a tilted one) or of its
+    long axis (a lying box), `tilt_rad` how far a tilted box is turned about its x axis (which
+    stays horizontal). Raises ValueError for an unknown kind."""
+    if kind not in KINDS:
+        raise ValueError(f"box_of: kind: expected one of {', '.join(KINDS)}, got {kind!r}")
+    Rz = RotationMatrix.MakeZRotation(yaw_rad)
+    if kind == "lying_box":
+        R = Rz @ RotationMatrix.MakeYRotation(math.pi / 2)  # the long side (z) along the yaw
+    elif kind == "tilted_box":
+        R = Rz @ RotationMatrix.MakeXRotation(tilt_rad)
+    else:
+        R = Rz
+    return ObstacleBox.of(center_W, R, np.asarray(sizes_m, dtype=float) / 2)
 
 
 def _horizontal_axes(box: ObstacleBox):
