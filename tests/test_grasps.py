@@ -255,6 +255,23 @@ def test_the_packed_tables_plans_keep_clear_of_the_neighbours(kin, table2, kind)
     assert np.linalg.norm(plan.held_box_G.center) < 0.02
 
 
+@pytest.mark.parametrize("kind", ["side", "top"])
+@pytest.mark.parametrize("base_off", [(0.0, 0.0, 0.0), (0.01, -0.01, math.radians(2.0)), (-0.01, 0.01, -math.radians(2.0))])
+def test_the_packed_plans_survive_estimate_errors(kin, table2, kind, base_off):
+    # The neighbours estimated 4 mm bigger each way, the base standing 1.4 cm and 2 deg off.
+    box, shape = table2["purpleRectangle"]
+    option = next(o for o in grasps.grasp_options(box, shape, TABLE_TOP_Z, (kind,))
+                  if round(math.degrees(o.approach_yaw_rad)) == -90)
+    grown = [ObstacleBox(o.center, o.rotation, tuple(h + 0.004 for h in o.half_sizes_m))
+             for o in others(table2, "purpleRectangle")]
+    base = stand_for(option).as_array() + base_off
+    grasp, carry = GRASP_KINDS[kind]
+    plan = plan_pick(kin, base, option.target_W, option.approach_yaw_rad, TABLE_TOP_Z, ym.REST_POSE_RAD, grasp, carry,
+                     obstacles_W=grown, object_box_W=box, object_width_m=option.width_m)
+    X = world_from_base(base) @ kin.tip_in_base(plan.approach.end_q)
+    assert np.linalg.norm(X.translation() - plan.grasp_tip_W) < 1e-3
+
+
 def test_clearance_is_the_distance_from_the_open_fingers(kin):
     approach = approach_direction(math.pi / 2, math.radians(20.0))
     target = np.array([-0.166, 0.40, 0.13])

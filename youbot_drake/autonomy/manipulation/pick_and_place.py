@@ -38,7 +38,8 @@ place pose, and a straight line in joint space keeps a sum constant: a held obje
 upright through every move.
 
 Obstacles (the other objects' estimated boxes, `ObstacleBox`, world frame): the IK of every
-straight-line sample keeps the arm and the open fingers `obstacle_clearance_m` from them, and
+straight-line sample keeps the arm and the open fingers `obstacle_clearance_m` from them (the
+lift only out of them: the closed pads are where the object's sides are), and
 every motion is sampled (`check_obstacles`) with the fingers as the motion has them and the
 held object, if its box is given, in the gripper; a plan that would come closer is refused
 (PlanFailure), so the caller tries another grasp or another object.
@@ -333,10 +334,13 @@ def plan_pick(kin: YoubotKinematics, base_pose_xyyaw, object_center_W, approach_
         out_arm.ReverseTime()
         out_arm.shiftRight(in_arm.end_time())
         retreat = ArmMotion("retreat", out_arm, ym.GRIPPER_OPEN_M)
-        # Lifted clear of the arm's obstacles; the object itself starts touching its neighbours
-        # (a packed table) and slides up along them, so it is checked from the lift's top on.
+        # The lift: the object itself starts touching its neighbours (a packed table) and slides
+        # up along them, so it is checked from the lift's top on; and the pads closed on it are
+        # where its ends are, whatever the margin (table 2's white box stands 5 mm off a pad
+        # closed on the purple box): the arm only must not overlap an obstacle.
         kin.set_fingers(held_opening)
-        up_arm, q_lifted = tip_line(kin, grasp_B, lifted_B, f.approach_B, f.fingers_B, q_grasp, timing, clear)
+        up_arm, q_lifted = tip_line(kin, grasp_B, lifted_B, f.approach_B, f.fingers_B, q_grasp, timing,
+                                    None if clear is None else 0.0)
         lift = ArmMotion("lift", up_arm, ym.GRIPPER_CLOSED_M)
         to_carry_path = joint_path([q_lifted, tuck_configuration(kin, q_lifted[0], carry, grasp),
                                     carry_configuration(kin, carry, grasp)], timing)
