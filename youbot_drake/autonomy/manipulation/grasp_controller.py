@@ -68,8 +68,9 @@ class GraspRequest:
     playing; the same id again is ignored. The default (id 0, kind "none") asks nothing.
 
     `grasp_kind` (a pick): "side" or "top" (pick_and_place.GRASP_KINDS; grasps.grasp_options
-    says which an object offers); for the top grasp `target_xyz` is the point the tip closes
-    on, which may lie off the object's centre on the approach's line (GraspOption.target_W).
+    says which an object offers). A pick's `target_xyz` may lie off the object's centre on the
+    approach's line, at its centre's height (GraspOption.target_W: a lying box taken along its
+    length is closed on near its end); the place then puts that point over the spot.
     A place puts the object down with the grasp it was picked with (its `grasp_kind` is not
     used). `obstacles` (a pick or a place): the boxes (ObstacleBox, world) the arm keeps clear
     of, the other objects on the table; `object_box` (a pick): the object's own box, kept clear
