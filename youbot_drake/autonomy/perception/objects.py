@@ -26,6 +26,7 @@ import math
 import numpy as np
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import ConvexHull, QhullError, cKDTree
+from scipy.spatial.transform import Rotation
 from sklearn.cluster import DBSCAN
 
 from youbot_drake.autonomy.perception.tables import TABLE_HEIGHT_M
@@ -52,6 +53,12 @@ class ObjectEstimate:
     diameter) for a cylinder; shape: "box" or "cylinder"; yaw_rad: for a box the yaw of one face
     normal, in [-pi/4, pi/4) (a square base is the same turned by 90 deg), 0 for a cylinder;
     num_points: the points it was estimated from; lying: a box whose longest side is horizontal.
+
+    The full pose: kind, one of KINDS ("upright_box", "lying_box", "tilted_box", "cylinder");
+    rotation R_WO (3, 3), the object's axes in the world as columns, the third along a box's
+    length (its size is (0.05, 0.05, length)) or a cylinder's axis. Estimates from coloured
+    points (segmentation.py) also give color_rgb, the segment's median colour in [0, 1], and
+    fit_rms_m, the points' rms distance to the fitted surface; None when not known.
     """
 
     center_xyz: np.ndarray
@@ -61,6 +68,13 @@ class ObjectEstimate:
     yaw_rad: float
     num_points: int
     lying: bool = False
+    kind: str | None = None
+    rotation: np.ndarray | None = None
+    color_rgb: tuple[float, float, float] | None = None
+    fit_rms_m: float | None = None
+
+
+KINDS = ("upright_box", "lying_box", "tilted_box", "cylinder")
 
 
 def finite_points(points_W) -> np.ndarray:
@@ -154,12 +168,20 @@ def estimate_object(points: np.ndarray, table_top_z_m: float = TABLE_HEIGHT_M, c
     center = np.array([center_xy[0], center_xy[1], table_top_z_m + height / 2])
     if shape == "cylinder":
         diameter = (along + across) / 2
-        return ObjectEstimate(center, height, (diameter, diameter), shape, 0.0, len(points))
+        return ObjectEstimate(center, height, (diameter, diameter), shape, 0.0, len(points),
+                              kind="cylinder", rotation=np.eye(3))
     # angle is in [0, pi/2): past pi/4 the face normal in [-pi/4, pi/4) is the other side's.
     yaw = angle if angle < math.pi / 4 else angle - math.pi / 2
     footprint = (along, across) if angle < math.pi / 4 else (across, along)
     lying = max(footprint) > height + LYING_MARGIN_M
-    return ObjectEstimate(center, height, footprint, shape, yaw, len(points), lying)
+    # The box's axes: upright, z up and x along yaw; lying, its length (z) along the
+    # footprint's long side and its x down.
+    rotation = Rotation.from_euler("z", yaw).as_matrix()
+    if lying:
+        long_yaw = yaw if footprint[0] >= footprint[1] else yaw + math.pi / 2
+        rotation = Rotation.from_euler("ZY", (long_yaw, math.pi / 2)).as_matrix()
+    return ObjectEstimate(center, height, footprint, shape, yaw, len(points), lying,
+                          kind="lying_box" if lying else "upright_box", rotation=rotation)
 
 
 def min_area_rectangle(xy: np.ndarray):
