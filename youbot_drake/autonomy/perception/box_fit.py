@@ -38,9 +38,9 @@ LOSS_SCALE_M = 0.003
 SUPPORT_WEIGHT = 0.25
 LENGTH_WEIGHT = 0.05
 # Free space: points this far in front of each seen point (m) are outside the object.
-FREE_SPACE_STEPS_M = (0.006, 0.02)
+FREE_SPACE_STEPS_M = (0.01,)
 # The fit uses at most this many points (a voxel subsample; the fits cost grows with them).
-MAX_FIT_POINTS = 200
+MAX_FIT_POINTS = 150
 
 # The eight proper rotations that map a square-based box onto itself (about its own axes):
 # quarter turns about z, with or without a half turn about x.
@@ -112,6 +112,12 @@ def canonical_rotation(R: np.ndarray) -> np.ndarray:
     return max(candidates, key=lambda C: np.trace(C))
 
 
+def box_rotation_error_rad(R_a: np.ndarray, R_b: np.ndarray) -> float:
+    """The smallest angle (rad) between two box rotations, over the box's symmetries."""
+    cosines = [(np.trace(R_a.T @ R_b @ S) - 1.0) / 2.0 for S in _SYMMETRIES]
+    return math.acos(float(np.clip(max(cosines), -1.0, 1.0)))
+
+
 def fit_box(points, table_top_z_m: float, views=None, side_m: float = OBJECT_SIDE_M) -> BoxFit:
     """The box (side_m x side_m x a length in BOX_LENGTH_RANGE_M) that best explains the points
     (k, 3); views: the camera's position (3,) for all of them or (k, 3) for each, or None."""
@@ -123,22 +129,33 @@ def fit_box(points, table_top_z_m: float, views=None, side_m: float = OBJECT_SID
     n = len(points)
     low_length, high_length = BOX_LENGTH_RANGE_M
 
-    def residuals(x, R0):
-        R = R0 @ rotation_from_vector(x[:3])
-        half = np.array([side_m / 2, side_m / 2, x[6] / 2])
-        local = (points - x[3:6]) @ R
-        d = box_signed_distance(local, half)
-        inside = np.minimum(box_signed_distance((free - x[3:6]) @ R, half), 0.0)
-        lowest = x[5] - np.abs(R[2]) @ half  # the lowest corner's z
+    def residuals_of(X, R0):
+        """The residuals (m, r) for m parameter vectors (m, 7): rotation vector, centre, length."""
+        R = R0 @ rotations_from_vectors(X[:, :3])
+        half = np.column_stack([np.full(len(X), side_m / 2), np.full(len(X), side_m / 2), X[:, 6] / 2])
+        offset = np.einsum("mk,mkj->mj", X[:, 3:6], R)[:, None, :]
+        local = np.einsum("nk,mkj->mnj", points, R) - offset
+        d = _signed_distances(local, half)
+        inside = np.minimum(_signed_distances(np.einsum("nk,mkj->mnj", free, R) - offset, half), 0.0)
+        lowest = X[:, 5] - np.einsum("mj,mj->m", np.abs(R[:, 2, :]), half)  # the lowest corner's z
         support = math.sqrt(SUPPORT_WEIGHT * n) * (lowest - table_top_z_m)
-        extent = np.ptp(local[:, 2])
-        pull = math.sqrt(LENGTH_WEIGHT * n) * max(x[6] - max(extent, side_m), 0.0)
+        extent = np.ptp(local[:, :, 2], axis=1)
+        pull = math.sqrt(LENGTH_WEIGHT * n) * np.maximum(X[:, 6] - np.maximum(extent, side_m), 0.0)
         # The length's range, as a steep wall (bounds would slow the solver down).
-        wall = math.sqrt(n) * (max(low_length - x[6], 0.0) + max(x[6] - high_length, 0.0))
-        return np.concatenate([d, inside, [support, pull, wall]])
+        wall = math.sqrt(n) * (np.maximum(low_length - X[:, 6], 0.0) + np.maximum(X[:, 6] - high_length, 0.0))
+        return np.column_stack([d, inside, support, pull, wall])
+
+    def residuals(x, R0):
+        return residuals_of(x[None], R0)[0]
+
+    def jacobian(x, R0):
+        # Forward differences, all the steps in one batch of evaluations.
+        X = np.vstack([x, x + np.diag(_STEPS)])
+        r = residuals_of(X, R0)
+        return ((r[1:] - r[0]) / _STEPS[:, None]).T
 
     def solve(x0, R0, evaluations):
-        return least_squares(residuals, x0, args=(R0,), loss="soft_l1", f_scale=LOSS_SCALE_M,
+        return least_squares(residuals, x0, jac=jacobian, args=(R0,), loss="soft_l1", f_scale=LOSS_SCALE_M,
                              x_scale=_X_SCALE, max_nfev=evaluations)
 
     # A few steps from each start, then the best ones to the end.
@@ -157,10 +174,28 @@ def fit_box(points, table_top_z_m: float, views=None, side_m: float = OBJECT_SID
 
 # The solver's scale of the unknowns: rotation vector (rad), centre and length (m).
 _X_SCALE = np.array([0.1, 0.1, 0.1, 0.01, 0.01, 0.01, 0.01])
+# The finite-difference steps of the unknowns (rad and m).
+_STEPS = np.array([1e-6, 1e-6, 1e-6, 1e-7, 1e-7, 1e-7, 1e-7])
 # Residual evaluations from each start before the best is carried on.
-START_EVALUATIONS = 6
+START_EVALUATIONS = 10
 # ... and how many are carried on.
-FINISHED_STARTS = 2
+FINISHED_STARTS = 3
+
+
+def rotations_from_vectors(W: np.ndarray) -> np.ndarray:
+    """(m, 3, 3) rotation matrices of rotation vectors (m, 3): Rodrigues' formula."""
+    angle = np.linalg.norm(W, axis=1)
+    k = W / np.where(angle > 0, angle, 1.0)[:, None]
+    K = np.zeros((len(W), 3, 3))
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
+    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
+    return np.eye(3) + np.sin(angle)[:, None, None] * K + (1.0 - np.cos(angle))[:, None, None] * (K @ K)
+
+
+def _signed_distances(local: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """box_signed_distance for m boxes at once: local (m, k, 3), half (m, 3) -> (m, k)."""
+    q = np.abs(local) - half[:, None, :]
+    return np.sqrt(np.sum(np.maximum(q, 0.0) ** 2, axis=2)) + np.minimum(q.max(axis=2), 0.0)
 
 
 def rotation_from_vector(w: np.ndarray) -> np.ndarray:

@@ -39,8 +39,9 @@ def point_colors(points_S, color_image, view_angle_rad: float) -> np.ndarray:
     with np.errstate(invalid="ignore", divide="ignore"):
         ahead = np.isfinite(p).all(axis=1) & (p[:, 0] > 0)
         # Optical frame: x right = -y_S, y down = -z_S, z forward = x_S.
-        u = np.floor(width / 2 + f * -p[:, 1] / p[:, 0])
-        v = np.floor(height / 2 + f * -p[:, 2] / p[:, 0])
+        # (+ a millionth of a pixel: a ray on a pixel corner takes the pixel below and right)
+        u = np.floor(width / 2 + f * -p[:, 1] / p[:, 0] + 1e-6)
+        v = np.floor(height / 2 + f * -p[:, 2] / p[:, 0] + 1e-6)
     inside = ahead & (u >= 0) & (u < width) & (v >= 0) & (v < height)
     colors[inside] = image[v[inside].astype(int), u[inside].astype(int), :3] / 255.0
     return colors

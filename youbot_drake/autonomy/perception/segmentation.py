@@ -19,8 +19,8 @@ The steps:
    neighbour (alone, unlabelled points make segments of their own);
 4. geometry, for touching objects of one colour: a segment whose box fit leaves many points far
    off its surface (more than SPLIT_OUTLIER_FRACTION beyond SPLIT_DISTANCE_M) is split in two
-   along the height step between its parts (k-means on the points' height and position), and
-   the split kept when both halves fit better;
+   along the height step between its parts (k-means on the points' position and the height
+   of the column of points each stands in), and the split kept when both halves fit better;
 5. each segment is fitted as a box and as an upright cylinder (box_fit); the better fit names
    the shape; a box is upright (its length within TILT_TOLERANCE_DEG of the vertical), lying
    (within it of the horizontal) or tilted.
@@ -211,14 +211,21 @@ def _merge_parts(segments, make, settings):
     return segments
 
 
+# The radius of a point's column (m), about a pixel's spacing or two on the objects.
+SPLIT_COLUMN_M = 0.012
+
+
 def _split_if_two(segment, points, make, settings):
     """[segment], or its two halves when its fit leaves too many points off and two fit
     better (step 4 of the module)."""
     if len(segment.index) < 2 * settings.min_points or segment.off_fraction <= settings.split_outlier_fraction:
         return [segment]
     p = points[segment.index]
-    # Height steps weigh most: touching objects of one colour differ in height or lie apart.
-    features = np.column_stack([p[:, :2], 2.0 * p[:, 2]])
+    # Height steps weigh most: touching objects of one colour differ in the height of the
+    # column each point stands in (the highest point within SPLIT_COLUMN_M of it in x, y).
+    neighbours = cKDTree(p[:, :2]).query_ball_point(p[:, :2], SPLIT_COLUMN_M)
+    column_top = np.array([p[n, 2].max() for n in neighbours])
+    features = np.column_stack([p[:, :2], 3.0 * column_top])
     halves = KMeans(n_clusters=2, n_init=4, random_state=0).fit_predict(features)
     if min(np.bincount(halves, minlength=2)) < settings.min_points:
         return [segment]
