@@ -8,7 +8,9 @@ the fit, and:
 - the support: the object rests on the table top, so its lowest point is there (a soft term;
   the tilted box of the course leans on its neighbours a few mm above it);
 - for a box's length, which unseen ends leave free: a weak pull towards the points' extent
-  along the long axis (the shortest box that holds what was seen);
+  along the long axis (the shortest box that holds what was seen), the points' feet on the
+  table top counted (the band just above the top is left out of the points, but the object
+  stands down to it);
 - free space, when the camera's position for each point is given: the camera saw the point
   through empty space, so the points FREE_SPACE_STEPS_M in front of it (towards the camera) are
   outside the object. Without it a face seen alone is as well explained by a box on either of
@@ -40,7 +42,7 @@ LENGTH_WEIGHT = 0.05
 # Free space: points this far in front of each seen point (m) are outside the object.
 FREE_SPACE_STEPS_M = (0.01,)
 # The fit uses at most this many points (a voxel subsample; the fits cost grows with them).
-MAX_FIT_POINTS = 150
+MAX_FIT_POINTS = 120
 
 # The eight proper rotations that map a square-based box onto itself (about its own axes):
 # quarter turns about z, with or without a half turn about x.
@@ -126,6 +128,9 @@ def fit_box(points, table_top_z_m: float, views=None, side_m: float = OBJECT_SID
     views = None if views is None else np.broadcast_to(np.asarray(views, float), points.shape)[chosen]
     points = points[chosen]
     free = free_space_points(points, views)
+    # The points dropped to the table top: the band just above it is left out of the points
+    # (it is the top's own), but the object stands down to it.
+    feet = np.column_stack([points[:, :2], np.full(len(points), table_top_z_m)])
     n = len(points)
     low_length, high_length = BOX_LENGTH_RANGE_M
 
@@ -139,7 +144,8 @@ def fit_box(points, table_top_z_m: float, views=None, side_m: float = OBJECT_SID
         inside = np.minimum(_signed_distances(np.einsum("nk,mkj->mnj", free, R) - offset, half), 0.0)
         lowest = X[:, 5] - np.einsum("mj,mj->m", np.abs(R[:, 2, :]), half)  # the lowest corner's z
         support = math.sqrt(SUPPORT_WEIGHT * n) * (lowest - table_top_z_m)
-        extent = np.ptp(local[:, :, 2], axis=1)
+        along = np.concatenate([local[:, :, 2], np.einsum("nk,mk->mn", feet, R[:, :, 2]) - offset[:, :, 2]], axis=1)
+        extent = np.ptp(along, axis=1)
         pull = math.sqrt(LENGTH_WEIGHT * n) * np.maximum(X[:, 6] - np.maximum(extent, side_m), 0.0)
         # The length's range, as a steep wall (bounds would slow the solver down).
         wall = math.sqrt(n) * (np.maximum(low_length - X[:, 6], 0.0) + np.maximum(X[:, 6] - high_length, 0.0))
@@ -156,7 +162,7 @@ def fit_box(points, table_top_z_m: float, views=None, side_m: float = OBJECT_SID
 
     def solve(x0, R0, evaluations):
         return least_squares(residuals, x0, jac=jacobian, args=(R0,), loss="soft_l1", f_scale=LOSS_SCALE_M,
-                             x_scale=_X_SCALE, max_nfev=evaluations)
+                             x_scale=_X_SCALE, max_nfev=evaluations, ftol=TOLERANCE, xtol=TOLERANCE, gtol=TOLERANCE)
 
     # A few steps from each start, then the best ones to the end.
     tried = []
@@ -164,7 +170,7 @@ def fit_box(points, table_top_z_m: float, views=None, side_m: float = OBJECT_SID
         x0 = np.concatenate([np.zeros(3), c0, [float(np.clip(length0, low_length, high_length))]])
         tried.append((solve(x0, R0, START_EVALUATIONS), R0))
     tried.sort(key=lambda t: t[0].cost)
-    finished = [(solve(first.x, R0, 200), R0) for first, R0 in tried[:FINISHED_STARTS]]
+    finished = [(solve(first.x, R0, FINISH_EVALUATIONS), R0) for first, R0 in tried[:FINISHED_STARTS]]
     result, R0 = min(finished, key=lambda t: t[0].cost)
     R = R0 @ rotation_from_vector(result.x[:3])
     size = (side_m, side_m, float(np.clip(result.x[6], low_length, high_length)))
@@ -177,9 +183,12 @@ _X_SCALE = np.array([0.1, 0.1, 0.1, 0.01, 0.01, 0.01, 0.01])
 # The finite-difference steps of the unknowns (rad and m).
 _STEPS = np.array([1e-6, 1e-6, 1e-6, 1e-7, 1e-7, 1e-7, 1e-7])
 # Residual evaluations from each start before the best is carried on.
-START_EVALUATIONS = 10
-# ... and how many are carried on.
-FINISHED_STARTS = 3
+START_EVALUATIONS = 8
+# ... and how many are carried on, to at most this many evaluations, or until a step changes
+# the cost or the unknowns by less than this (relative; scipy's ftol, xtol, gtol).
+FINISHED_STARTS = 2
+FINISH_EVALUATIONS = 60
+TOLERANCE = 1e-6
 
 
 def rotations_from_vectors(W: np.ndarray) -> np.ndarray:

@@ -44,6 +44,10 @@ from youbot_drake.autonomy.perception.box_fit import (
 from youbot_drake.autonomy.perception.objects import ObjectEstimate, auto_eps_m
 from youbot_drake.autonomy.perception.tables import TABLE_HEIGHT_M
 
+# The neighbourhood radius's range (m): a face seen at a slant from a shot 1 m away has its
+# points up to about 15 mm apart (the merged shots' median spacing is finer), and objects of
+# one colour stand 3 cm or more apart (touching ones are told apart by colour or geometry).
+EPS_RANGE_M = (0.016, 0.025)
 # Below this value (the largest of r, g, b) a colour's chromaticity is too coarse to trust.
 DARK_VALUE = 0.12
 # A box whose length is within this of the vertical is upright, of the horizontal lying (deg).
@@ -56,7 +60,7 @@ CYLINDER_RMS_RATIO = 0.8
 class SegmentationSettings:
     # Points less than this above the table top are the top's own (m).
     min_height_m: float = 0.01
-    # Neighbours closer than this touch (m); None: 2.5 x the median spacing, within [0.008, 0.03].
+    # Neighbours closer than this touch (m); None: 2.5 x the median spacing, within EPS_RANGE_M.
     eps_m: float | None = None
     # A segment needs this many points; fewer are noise.
     min_points: int = 8
@@ -106,7 +110,7 @@ def segment_points(points: np.ndarray, colors: np.ndarray,
     colour = color_labels(colors, settings)
     if n == 0:
         return np.zeros(0, int), colour
-    eps = settings.eps_m if settings.eps_m is not None else float(np.clip(auto_eps_m(points, 2.5), 0.008, 0.03))
+    eps = settings.eps_m if settings.eps_m is not None else float(np.clip(auto_eps_m(points, 2.5), EPS_RANGE_M[0], EPS_RANGE_M[1]))
     tree = cKDTree(points)
     pairs = tree.query_pairs(eps, output_type="ndarray")
     labelled = colour >= 0
