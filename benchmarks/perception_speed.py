@@ -1,14 +1,17 @@
-"""Speed of the object perception on a cloud like the one the mission gathers round table 1.
+"""Speed of the object perception on clouds like the ones the mission gathers round tables 1 and 2.
 
     python -m benchmarks.perception_speed [--repeats 30] [--spacing-mm 6] [--out out/bench]
 
-The cloud: points spread over the visible surfaces (sides and top) of house_2022's five
-table-1 objects, taken from the scenario (the benchmark may read it; the perception sees only
-the points), every `spacing-mm` with 1 mm of noise, plus the table top's points around them and
-a few points below it. The narrow camera shots of the mission put 4-8 mm between points at
-0.6-1.2 m. Measured, as medians over repeats: points_on_table, cluster_objects (DBSCAN, the
-objects' estimates) and classify_table. The mission runs them inside a control tick, whose
-budget is 50 ms.
+The clouds: points spread over the visible surfaces (sides and top) of house_2022's five
+table-1 objects, and of table 2's five packed ones (lying, tilted, touching), taken from the
+scenario (the benchmark may read it; the perception sees only the points), every `spacing-mm`
+with 1 mm of noise, plus the table top's points around them and a few points below it; each
+object's points carry its colour, shaded by a random factor in [0.4, 1] a point. The narrow
+camera shots of the mission put 4-8 mm between points at 0.6-1.2 m. Measured, as medians over
+repeats: points_on_table, cluster_objects (DBSCAN, the objects' estimates) and classify_table
+on table 1, and segment_objects (colour and contact segments, full-pose fits) on both tables.
+The mission runs them inside a control tick, whose budget is 50 ms; segment_objects runs once
+a table model (a few times a mission), and is given no target.
 """
 
 import argparse
@@ -20,6 +23,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from youbot_drake.autonomy.perception.objects import classify_table, cluster_objects, points_on_table
+from youbot_drake.autonomy.perception.segmentation import segment_objects
 from youbot_drake.autonomy.perception.tables import TABLE_HEIGHT_M
 from youbot_drake.station.scenario import load_scenario
 
@@ -57,18 +61,26 @@ def surface_points(obj, spacing_m: float, rng) -> np.ndarray:
     return local @ rotation.T + obj.xyz_m + rng.normal(0.0, NOISE_M, local.shape)
 
 
-def table1_cloud(spacing_m: float, seed: int = 0):
+def table_cloud(table_name: str, spacing_m: float, seed: int = 0):
+    """(points (N, 3), colours (N, 3), table centre) of one table's objects and top (see the module)."""
     scenario = load_scenario("house_2022")
-    (table,) = (t for t in scenario.house.tables if t.name == "Table1")
+    (table,) = (t for t in scenario.house.tables if t.name == table_name)
     center = np.array(table.center_xy)
     rng = np.random.default_rng(seed)
-    objects = [surface_points(o, spacing_m, rng) for o in scenario.house.objects if o.table == "Table1"]
+    objects, colors = [], []
+    for o in scenario.house.objects:
+        if o.table == table_name:
+            points = surface_points(o, spacing_m, rng)
+            objects.append(points)
+            colors.append(np.asarray(o.color_rgba[:3]) * rng.uniform(0.4, 1.0, (len(points), 1)))
     # The table's top round them, and the floor and the rim's side below it (left out by points_on_table).
     r = np.sqrt(rng.uniform(0, 0.38 ** 2, 2000))
     t = rng.uniform(0, 2 * math.pi, 2000)
     top = np.column_stack([center[0] + r * np.cos(t), center[1] + r * np.sin(t), np.full(2000, TABLE_HEIGHT_M)])
     below = np.column_stack([center + rng.uniform(-0.6, 0.6, (500, 2)), rng.uniform(0.0, 0.18, 500)])
-    return np.vstack([*objects, top + rng.normal(0, NOISE_M, top.shape), below]), center
+    brown = np.tile([0.45, 0.28, 0.15], (2500, 1))
+    points = np.vstack([*objects, top + rng.normal(0, NOISE_M, top.shape), below])
+    return points, np.vstack([*colors, brown]), center
 
 
 def median_ms(function, repeats: int) -> float:
@@ -86,7 +98,7 @@ def main(argv=None):
     parser.add_argument("--spacing-mm", type=float, default=6.0)
     parser.add_argument("--out", default="out/bench")
     args = parser.parse_args(argv)
-    cloud, center = table1_cloud(args.spacing_mm / 1000)
+    cloud, colors, center = table_cloud("Table1", args.spacing_mm / 1000)
     on_table = points_on_table(cloud, center)
     estimates = cluster_objects(on_table)  # a warm-up, and the check that it sees five objects
     figures = {
@@ -97,6 +109,14 @@ def main(argv=None):
         "cluster_objects_ms": median_ms(lambda: cluster_objects(on_table), args.repeats),
         "classify_table_ms": median_ms(lambda: classify_table(on_table, center), args.repeats),
     }
+    # segment_objects takes the table's points and their colours (the rows of points_on_table's).
+    for name, key in (("Table1", "table1"), ("Table2", "table2_packed")):
+        cloud, colors, center = table_cloud(name, args.spacing_mm / 1000)
+        near = np.hypot(*(cloud[:, :2] - center).T) <= 0.43
+        points, point_colors = cloud[near], colors[near]
+        figures[f"segment_{key}_points"] = int((points[:, 2] >= TABLE_HEIGHT_M + 0.01).sum())
+        figures[f"segment_{key}_objects"] = len(segment_objects(points, point_colors))
+        figures[f"segment_{key}_ms"] = median_ms(lambda: segment_objects(points, point_colors), max(3, args.repeats // 5))
     for name, value in figures.items():
         target = TARGETS_MS.get(name)
         print(f"{name:>20}: {value:.2f}" if isinstance(value, float) else f"{name:>20}: {value}",

@@ -15,8 +15,9 @@ the fit, and:
   through empty space, so the points FREE_SPACE_STEPS_M in front of it (towards the camera) are
   outside the object. Without it a face seen alone is as well explained by a box on either of
   its sides.
-A box is fitted from several starts (upright and lying along the footprint's long side, and
-each principal axis of the points as the long one) and the best kept.
+A box is fitted from several starts at once (upright and lying along the footprint's long side,
+and each principal axis of the points as the long one; `robust_least_squares` steps them in
+one batch) and the best kept.
 
 Frames: a box's rotation R_WO has its columns the box's axes in the world, the third (z) along
 its length, as the scenario's boxes (size [0.05, 0.05, h]); of the eight rotations that give the
@@ -136,59 +137,86 @@ def fit_box(points, table_top_z_m: float, views=None, side_m: float = OBJECT_SID
 
     def residuals_of(X, R0):
         """The residuals (m, r) for m parameter vectors (m, 7): rotation vector, centre, length."""
-        R = R0 @ rotations_from_vectors(X[:, :3])
+        R = R0 @ rotations_from_vectors(X[:, :3])  # R0: (m, 3, 3), each row's start
         half = np.column_stack([np.full(len(X), side_m / 2), np.full(len(X), side_m / 2), X[:, 6] / 2])
-        offset = np.einsum("mk,mkj->mj", X[:, 3:6], R)[:, None, :]
-        local = np.einsum("nk,mkj->mnj", points, R) - offset
+        offset = (X[:, None, 3:6] @ R)  # (m, 1, 3)
+        local = points @ R - offset  # (m, n, 3): the points in each box's frame
         d = _signed_distances(local, half)
-        inside = np.minimum(_signed_distances(np.einsum("nk,mkj->mnj", free, R) - offset, half), 0.0)
-        lowest = X[:, 5] - np.einsum("mj,mj->m", np.abs(R[:, 2, :]), half)  # the lowest corner's z
+        inside = np.minimum(_signed_distances(free @ R - offset, half), 0.0)
+        lowest = X[:, 5] - np.sum(np.abs(R[:, 2, :]) * half, axis=1)  # the lowest corner's z
         support = math.sqrt(SUPPORT_WEIGHT * n) * (lowest - table_top_z_m)
-        along = np.concatenate([local[:, :, 2], np.einsum("nk,mk->mn", feet, R[:, :, 2]) - offset[:, :, 2]], axis=1)
-        extent = np.ptp(along, axis=1)
+        feet_along = (feet @ R[:, :, 2:])[:, :, 0] - offset[:, :, 2]
+        extent = np.maximum(local[:, :, 2].max(axis=1), feet_along.max(axis=1)) - \
+            np.minimum(local[:, :, 2].min(axis=1), feet_along.min(axis=1))
         pull = math.sqrt(LENGTH_WEIGHT * n) * np.maximum(X[:, 6] - np.maximum(extent, side_m), 0.0)
         # The length's range, as a steep wall (bounds would slow the solver down).
         wall = math.sqrt(n) * (np.maximum(low_length - X[:, 6], 0.0) + np.maximum(X[:, 6] - high_length, 0.0))
         return np.column_stack([d, inside, support, pull, wall])
 
-    def residuals(x, R0):
-        return residuals_of(x[None], R0)[0]
-
-    def jacobian(x, R0):
-        # Forward differences, all the steps in one batch of evaluations.
-        X = np.vstack([x, x + np.diag(_STEPS)])
-        r = residuals_of(X, R0)
-        return ((r[1:] - r[0]) / _STEPS[:, None]).T
-
-    def solve(x0, R0, evaluations):
-        return least_squares(residuals, x0, jac=jacobian, args=(R0,), loss="soft_l1", f_scale=LOSS_SCALE_M,
-                             x_scale=_X_SCALE, max_nfev=evaluations, ftol=TOLERANCE, xtol=TOLERANCE, gtol=TOLERANCE)
-
-    # A few steps from each start, then the best ones to the end.
-    tried = []
-    for R0, c0, length0 in _box_starts(points, table_top_z_m, side_m):
-        x0 = np.concatenate([np.zeros(3), c0, [float(np.clip(length0, low_length, high_length))]])
-        tried.append((solve(x0, R0, START_EVALUATIONS), R0))
-    tried.sort(key=lambda t: t[0].cost)
-    finished = [(solve(first.x, R0, FINISH_EVALUATIONS), R0) for first, R0 in tried[:FINISHED_STARTS]]
-    result, R0 = min(finished, key=lambda t: t[0].cost)
-    R = R0 @ rotation_from_vector(result.x[:3])
-    size = (side_m, side_m, float(np.clip(result.x[6], low_length, high_length)))
-    d = box_signed_distance((points - result.x[3:6]) @ R, np.asarray(size) / 2)
-    return BoxFit(result.x[3:6].copy(), canonical_rotation(R), size, float(np.sqrt(np.mean(d ** 2))))
+    starts = _box_starts(points, table_top_z_m, side_m)
+    R0 = np.array([R for R, _, _ in starts])
+    X0 = np.array([[0.0, 0.0, 0.0, *c, float(np.clip(length, low_length, high_length))] for _, c, length in starts])
+    X, cost = robust_least_squares(lambda X, rows: residuals_of(X, R0[rows]), X0, _STEPS)
+    best = int(np.argmin(cost))
+    x = X[best]
+    R = R0[best] @ rotation_from_vector(x[:3])
+    size = (side_m, side_m, float(np.clip(x[6], low_length, high_length)))
+    d = box_signed_distance((points - x[3:6]) @ R, np.asarray(size) / 2)
+    return BoxFit(x[3:6].copy(), canonical_rotation(R), size, float(np.sqrt(np.mean(d ** 2))))
 
 
-# The solver's scale of the unknowns: rotation vector (rad), centre and length (m).
-_X_SCALE = np.array([0.1, 0.1, 0.1, 0.01, 0.01, 0.01, 0.01])
+def robust_least_squares(residuals_of, X0: np.ndarray, steps: np.ndarray, scale: float = LOSS_SCALE_M,
+                         iterations: int = 25, tolerance: float = 1e-5):
+    """Levenberg-Marquardt on the soft-L1 loss (scipy's "soft_l1": each residual r costs
+    scale^2 (sqrt(1 + (r / scale)^2) - 1)), by reweighted Gauss-Newton steps, for several
+    starts at once: X0 (m, p) -> (X (m, p), cost (m,)). residuals_of(X, rows) gives the residuals
+    (k, r) of k parameter vectors, rows naming the start each belongs to; the Jacobian is by
+    forward differences of `steps` (p,), all of a step's evaluations in one call. A start stops
+    when a step lowers its cost by less than `tolerance` of it.
+
+    Why not scipy's least_squares: it steps one start at a time, each Jacobian a call of its
+    own; stepping the five starts of a box fit in one batch of numpy evaluations took five table-2
+    segments' fits from 187-217 ms to 108-128 ms of CPU (the same residuals, A/B twice, medians
+    of 5), with the same estimates."""
+    m, p = X0.shape
+    everyone = np.arange(m)
+
+    def cost_of(r):
+        return scale ** 2 * np.sum(np.sqrt(1.0 + (r / scale) ** 2) - 1.0, axis=1)
+
+    X = X0.copy()
+    r = residuals_of(X, everyone)
+    cost = cost_of(r)
+    damping = np.full(m, 1e-3)
+    active = np.ones(m, bool)
+    for _ in range(iterations):
+        rows = np.flatnonzero(active)
+        if len(rows) == 0:
+            break
+        k = len(rows)
+        perturbed = (X[rows, None, :] + np.diag(steps)[None]).reshape(-1, p)
+        J = (residuals_of(perturbed, np.repeat(rows, p)).reshape(k, p, -1) - r[rows, None, :]) / steps[None, :, None]
+        weight = 1.0 / np.sqrt(1.0 + (r[rows] / scale) ** 2)  # the loss's reweighting of each residual
+        JW = J * weight[:, None, :]
+        H = JW @ J.transpose(0, 2, 1)
+        g = np.einsum("kpr,kr->kp", JW, r[rows])
+        diagonal = np.einsum("kii->ki", H) + 1e-18
+        lhs = H + damping[rows, None, None] * (diagonal[:, :, None] * np.eye(p))
+        step = -np.linalg.solve(lhs, g[..., None])[..., 0]
+        trial = X[rows] + step
+        r_trial = residuals_of(trial, rows)
+        cost_trial = cost_of(r_trial)
+        better = cost_trial < cost[rows]
+        gain = (cost[rows] - cost_trial) / np.maximum(cost[rows], 1e-30)
+        improved = rows[better]
+        X[improved], r[improved], cost[improved] = trial[better], r_trial[better], cost_trial[better]
+        damping[rows] = np.where(better, damping[rows] * 0.3, damping[rows] * 10.0)
+        active[rows] = ~(better & (gain < tolerance)) & (damping[rows] < 1e8)
+    return X, cost
+
+
 # The finite-difference steps of the unknowns (rad and m).
 _STEPS = np.array([1e-6, 1e-6, 1e-6, 1e-7, 1e-7, 1e-7, 1e-7])
-# Residual evaluations from each start before the best is carried on.
-START_EVALUATIONS = 8
-# ... and how many are carried on, to at most this many evaluations, or until a step changes
-# the cost or the unknowns by less than this (relative; scipy's ftol, xtol, gtol).
-FINISHED_STARTS = 2
-FINISH_EVALUATIONS = 60
-TOLERANCE = 1e-6
 
 
 def rotations_from_vectors(W: np.ndarray) -> np.ndarray:
