@@ -48,10 +48,12 @@ class TableViews:
                 out.append((obj.name, X.translation(), X.rotation().matrix(), obj))
         return out
 
-    def look(self, table_xy, azimuths_deg):
-        """(points (N, 3), colours (N, 3), camera positions (N, 3)) of the sweeps from each side."""
+    def look(self, table_xy, azimuths_deg, pose_errors=None):
+        """(points (N, 3), colours (N, 3), camera positions (N, 3)) of the sweeps from each side,
+        put in the world at the true base pose plus pose_errors[k] (dx m, dy m, dyaw rad) for
+        side k: the robot's estimate, a few mm off, as a localisation gives it."""
         points, colors, views = [], [], []
-        for azimuth in np.radians(azimuths_deg):
+        for k, azimuth in enumerate(np.radians(azimuths_deg)):
             xy = np.asarray(table_xy) + VIEW_DISTANCE_M * np.array([math.cos(azimuth), math.sin(azimuth)])
             pose = np.array([*xy, azimuth + math.pi])  # facing the table
             for joint, value in zip(ym.BASE_JOINTS, pose):
@@ -65,7 +67,8 @@ class TableViews:
                 self.camera.ExecuteForcedEvents(self.camera_context)
                 points_S = self.camera.GetOutputPort("points").Eval(self.camera_context).copy()
                 image = np.asarray(self.camera.GetOutputPort("color_image").Eval(self.camera_context).data).copy()
-                X_WS = self.kin.camera_in_world(shot.camera_yaw_rad, pose)
+                estimate = pose if pose_errors is None else pose + np.asarray(pose_errors[k])
+                X_WS = self.kin.camera_in_world(shot.camera_yaw_rad, estimate)
                 p_W = (X_WS.rotation().matrix() @ points_S.reshape(3, -1) + X_WS.translation()[:, None]).T
                 points.append(p_W)
                 colors.append(point_colors(points_S, image, shot.view_angle_rad))
@@ -90,9 +93,9 @@ def kind_of(rotation, shape) -> str:
     return "upright_box" if tilt < 15 else "lying_box" if tilt > 75 else "tilted_box"
 
 
-def segmented(views, scenario, table_name, azimuths_deg):
+def segmented(views, scenario, table_name, azimuths_deg, pose_errors=None):
     centre = table_xy(scenario, table_name)
-    points, colors, eyes = views.look(centre, azimuths_deg)
+    points, colors, eyes = views.look(centre, azimuths_deg, pose_errors)
     near = np.all(np.isfinite(points), axis=1) & (np.hypot(*(points[:, :2] - centre).T) <= 0.43)
     assert len(points_on_table(points[near], centre)) > 300  # the shots saw the objects
     return segment_objects(points[near], colors[near], views_W=eyes[near])
@@ -121,3 +124,14 @@ def test_table_2_packed_lying_and_tilted_from_three_sides(views, house):
 def test_table_1_spread_from_three_sides(views, house):
     estimates = segmented(views, house, "Table1", (90, 210, 330))
     assert_matches(estimates, views.truth("Table1"))
+
+
+@pytest.mark.parametrize("table_name, azimuths", [("Table2", (135, 255, 15)), ("Table1", (90, 210, 330))])
+def test_views_a_little_out_of_register_still_give_the_objects(views, house, table_name, azimuths):
+    """Each side's points put in the world with a base pose 2 mm and 0.1 deg off (each side its
+    own error): the five objects and their kinds, centres within 5 mm, boxes within 8 deg.
+    (Measured in the session this was written in: at 5 mm and 0.3 deg, objects split and
+    cylinders pass for boxes; the views must be registered that well.)"""
+    errors = [(0.002, -0.002, math.radians(0.1)), (-0.002, 0.0, math.radians(-0.1)), (0.0, 0.002, math.radians(0.1))]
+    estimates = segmented(views, house, table_name, azimuths, errors)
+    assert_matches(estimates, views.truth(table_name), centre_m=0.005, rotation_deg=8.0)

@@ -7,6 +7,9 @@ surfaces: the faces turned to it), with a robust loss, so a few points of a neig
 the fit, and:
 - the support: the object rests on the table top, so its lowest point is there (a soft term;
   the tilted box of the course leans on its neighbours a few mm above it);
+- the top: the object reaches up to its highest points (the median of those within
+  TOP_BAND_M of the highest), which views a few mm out of register leave where they are: without
+  it, an upright 0.06 m box (a near cube) was as often fitted lying;
 - for a box's length, which unseen ends leave free: a weak pull towards the points' extent
   along the long axis (the shortest box that holds what was seen), the points' feet on the
   table top counted (the band just above the top is left out of the points, but the object
@@ -31,13 +34,15 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
-from youbot_drake.autonomy.perception.objects import OBJECT_SIDE_M, min_area_rectangle
+from youbot_drake.autonomy.perception.objects import OBJECT_SIDE_M, TOP_BAND_M, min_area_rectangle
 
 # The course's box lengths (m): 0.06-0.14; the fit may range a little wider.
 BOX_LENGTH_RANGE_M = (0.045, 0.16)
 # The robust loss's scale (m): residuals past it count less (a few rendering and noise errors).
 LOSS_SCALE_M = 0.003
-# The support term counts as this fraction of the points; the length pull as this one.
+# The support term counts as this fraction of the points; the length pull as this one; the
+# top term as this one.
+TOP_WEIGHT = 1.0
 SUPPORT_WEIGHT = 0.25
 LENGTH_WEIGHT = 0.05
 # Free space: points this far in front of each seen point (m) are outside the object.
@@ -134,6 +139,8 @@ def fit_box(points, table_top_z_m: float, views=None, side_m: float = OBJECT_SID
     feet = np.column_stack([points[:, :2], np.full(len(points), table_top_z_m)])
     n = len(points)
     low_length, high_length = BOX_LENGTH_RANGE_M
+    z = points[:, 2]
+    points_top = float(np.median(z[z >= z.max() - TOP_BAND_M]))
 
     def residuals_of(X, R0):
         """The residuals (m, r) for m parameter vectors (m, 7): rotation vector, centre, length."""
@@ -151,12 +158,14 @@ def fit_box(points, table_top_z_m: float, views=None, side_m: float = OBJECT_SID
         pull = math.sqrt(LENGTH_WEIGHT * n) * np.maximum(X[:, 6] - np.maximum(extent, side_m), 0.0)
         # The length's range, as a steep wall (bounds would slow the solver down).
         wall = math.sqrt(n) * (np.maximum(low_length - X[:, 6], 0.0) + np.maximum(X[:, 6] - high_length, 0.0))
-        return np.column_stack([d, inside, support, pull, wall])
+        highest = X[:, 5] + np.sum(np.abs(R[:, 2, :]) * half, axis=1)  # the highest corner's z
+        top = math.sqrt(TOP_WEIGHT * n) * np.maximum(points_top - highest, 0.0)
+        return np.column_stack([d, inside, support, pull, wall, top])
 
     starts = _box_starts(points, table_top_z_m, side_m)
     R0 = np.array([R for R, _, _ in starts])
     X0 = np.array([[0.0, 0.0, 0.0, *c, float(np.clip(length, low_length, high_length))] for _, c, length in starts])
-    X, cost = robust_least_squares(lambda X, rows: residuals_of(X, R0[rows]), X0, _STEPS)
+    X, cost = robust_least_squares(lambda X, rows: residuals_of(X, R0[rows]), X0, _STEPS, plain=4)
     best = int(np.argmin(cost))
     x = X[best]
     R = R0[best] @ rotation_from_vector(x[:3])
@@ -166,13 +175,14 @@ def fit_box(points, table_top_z_m: float, views=None, side_m: float = OBJECT_SID
 
 
 def robust_least_squares(residuals_of, X0: np.ndarray, steps: np.ndarray, scale: float = LOSS_SCALE_M,
-                         iterations: int = 25, tolerance: float = 1e-5):
+                         iterations: int = 25, tolerance: float = 1e-5, plain: int = 0):
     """Levenberg-Marquardt on the soft-L1 loss (scipy's "soft_l1": each residual r costs
     scale^2 (sqrt(1 + (r / scale)^2) - 1)), by reweighted Gauss-Newton steps, for several
     starts at once: X0 (m, p) -> (X (m, p), cost (m,)). residuals_of(X, rows) gives the residuals
     (k, r) of k parameter vectors, rows naming the start each belongs to; the Jacobian is by
     forward differences of `steps` (p,), all of a step's evaluations in one call. A start stops
-    when a step lowers its cost by less than `tolerance` of it.
+    when a step lowers its cost by less than `tolerance` of it. The last `plain` residuals are
+    plain squares (terms that hold for the whole object, not points that may be a neighbour's).
 
     Why not scipy's least_squares: it steps one start at a time, each Jacobian a call of its
     own; stepping the five starts of a box fit in one batch of numpy evaluations took five table-2
@@ -181,8 +191,12 @@ def robust_least_squares(residuals_of, X0: np.ndarray, steps: np.ndarray, scale:
     m, p = X0.shape
     everyone = np.arange(m)
 
+    robust = slice(0, -plain if plain else None)
+    exact = slice(-plain, None) if plain else slice(0, 0)
+
     def cost_of(r):
-        return scale ** 2 * np.sum(np.sqrt(1.0 + (r / scale) ** 2) - 1.0, axis=1)
+        return (scale ** 2 * np.sum(np.sqrt(1.0 + (r[:, robust] / scale) ** 2) - 1.0, axis=1)
+                + 0.5 * np.sum(r[:, exact] ** 2, axis=1))
 
     X = X0.copy()
     r = residuals_of(X, everyone)
@@ -197,6 +211,7 @@ def robust_least_squares(residuals_of, X0: np.ndarray, steps: np.ndarray, scale:
         perturbed = (X[rows, None, :] + np.diag(steps)[None]).reshape(-1, p)
         J = (residuals_of(perturbed, np.repeat(rows, p)).reshape(k, p, -1) - r[rows, None, :]) / steps[None, :, None]
         weight = 1.0 / np.sqrt(1.0 + (r[rows] / scale) ** 2)  # the loss's reweighting of each residual
+        weight[:, exact] = 1.0
         JW = J * weight[:, None, :]
         H = JW @ J.transpose(0, 2, 1)
         g = np.einsum("kpr,kr->kp", JW, r[rows])

@@ -23,7 +23,7 @@ The steps:
    of the column of points each stands in), and the split kept when both halves fit better;
 5. each segment is fitted as a box and as an upright cylinder (box_fit); the better fit names
    the shape; a box is upright (its length within TILT_TOLERANCE_DEG of the vertical), lying
-   (within it of the horizontal) or tilted.
+   (within it of the horizontal) or tilted; upright and lying ones are set flat.
 """
 
 import dataclasses as dc
@@ -33,11 +33,13 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
 from sklearn.cluster import DBSCAN, KMeans
 
 from youbot_drake.autonomy.perception.box_fit import (
     BoxFit,
     box_signed_distance,
+    canonical_rotation,
     fit_box,
     fit_upright_cylinder,
 )
@@ -52,8 +54,11 @@ EPS_RANGE_M = (0.016, 0.025)
 DARK_VALUE = 0.12
 # A box whose length is within this of the vertical is upright, of the horizontal lying (deg).
 TILT_TOLERANCE_DEG = 15.0
-# A cylinder is chosen when its fit's rms is below this fraction of the box fit's.
-CYLINDER_RMS_RATIO = 0.8
+# A box whose length is within this of its base side is a near cube (m): see box_estimate.
+NEAR_CUBE_MARGIN_M = 0.015
+# A cylinder is chosen when its fit's rms is below this fraction of the box fit's (its fit has three
+# unknowns to the box's seven: a tie goes to it; boxes were measured at 2x and more).
+CYLINDER_RMS_RATIO = 1.0
 
 
 @dc.dataclass(frozen=True)
@@ -191,6 +196,9 @@ def segment_objects(points_W, colors, table_top_z_m: float = TABLE_HEIGHT_M, vie
 # Two segments of one colour are tried as one object when their centroids are closer than this
 # (m): the longest box, 0.14 m, seen at both ends with its middle hidden.
 MERGE_REACH_M = 0.16
+# ... and made one when one object's fit leaves its points this much further off than the worse
+# of theirs, or less (m; views a few mm out of register fit less well together).
+MERGE_RMS_M = 0.002
 
 
 def _merge_parts(segments, make, settings):
@@ -206,7 +214,7 @@ def _merge_parts(segments, make, settings):
                     continue
                 union = make(np.concatenate([a.index, b.index]))
                 if union.off_fraction <= settings.split_outlier_fraction and \
-                        union.rms_m <= max(a.rms_m, b.rms_m) + 0.001:
+                        union.rms_m <= max(a.rms_m, b.rms_m) + MERGE_RMS_M:
                     segments = [s for k, s in enumerate(segments) if k not in (i, j)] + [union]
                     merged = True
                     break
@@ -254,8 +262,20 @@ def _estimate(segment: _Segment, colors, table_top_z_m) -> ObjectEstimate:
 
 def box_estimate(fit: BoxFit, table_top_z_m: float, num_points: int, color=None) -> ObjectEstimate:
     """An ObjectEstimate of a fitted box: yaw of its most horizontal face normal, its footprint
-    along and across that yaw, its top above the table top, and its kind."""
+    along and across that yaw, its top above the table top, and its kind. A near cube (length
+    within NEAR_CUBE_MARGIN_M of the side) standing higher than halfway between the side and
+    the length has its vertical axis taken as the length. An upright or lying box is set flat
+    (its rotation a yaw, or a yaw and a quarter turn about the horizontal)."""
     R = fit.rotation
+    height = float(fit.corners()[:, 2].max() - table_top_z_m)
+    side, length = fit.size_m[0], fit.size_m[2]
+    vertical = int(np.argmax(np.abs(R[2])))
+    if length - side < NEAR_CUBE_MARGIN_M and vertical != 2 and height > side + (length - side) / 2:
+        # A near cube's faces do not tell which side is the long one; its height does: the
+        # vertical axis is the length (the columns turned so, still a right-handed frame).
+        order = [(vertical + 1) % 3, (vertical + 2) % 3, vertical]
+        R = R[:, order]
+        fit = BoxFit(fit.center, R, fit.size_m, fit.rms_m)
     length_axis_z = abs(R[2, 2])
     tilt_deg = math.degrees(math.acos(min(1.0, length_axis_z)))
     if tilt_deg <= TILT_TOLERANCE_DEG:
@@ -267,11 +287,20 @@ def box_estimate(fit: BoxFit, table_top_z_m: float, num_points: int, color=None)
     # The most horizontal of the box's axes is a horizontal face normal (nearly, when tilted).
     horizontal = R[:, int(np.argmin(np.abs(R[2])))]
     yaw = (math.atan2(horizontal[1], horizontal[0]) + math.pi / 4) % (math.pi / 2) - math.pi / 4
+    # Upright and lying boxes rest on a face: their few degrees of tilt are the fit's error
+    # (views out of register tilted near cubes by up to 9 deg), so they are set flat.
+    if kind == "upright_box":
+        R = Rotation.from_euler("z", math.atan2(horizontal[1], horizontal[0])).as_matrix()
+    elif kind == "lying_box":
+        R = Rotation.from_euler("ZY", (math.atan2(R[1, 2], R[0, 2]), math.pi / 2)).as_matrix()
+    if kind != "tilted_box":
+        R = canonical_rotation(R)
+        fit = BoxFit(fit.center, R, fit.size_m, fit.rms_m)
+        height = float(fit.corners()[:, 2].max() - table_top_z_m)
     corners = fit.corners()[:, :2] - fit.center[:2]
     along = corners @ np.array([math.cos(yaw), math.sin(yaw)])
     across = corners @ np.array([-math.sin(yaw), math.cos(yaw)])
     footprint = (float(np.ptp(along)), float(np.ptp(across)))
-    height = float(fit.corners()[:, 2].max() - table_top_z_m)
     return ObjectEstimate(fit.center.copy(), height, footprint, "box", float(yaw), num_points,
                           lying=kind == "lying_box", kind=kind, rotation=R.copy(), color_rgb=color,
                           fit_rms_m=fit.rms_m)
