@@ -13,7 +13,7 @@ from synthetic_clouds import ROBOT_CAMERA_Z_M, colored_cloud, true_height, views
 from youbot_drake.autonomy.perception.box_fit import box_rotation_error_rad, fit_box, fit_upright_cylinder
 from youbot_drake.autonomy.perception.objects import KINDS
 from youbot_drake.autonomy.perception.registration import point_colors
-from youbot_drake.autonomy.perception.segmentation import color_labels, segment_objects
+from youbot_drake.autonomy.perception.segmentation import color_labels, match_objects, segment_objects
 from youbot_drake.autonomy.perception.tables import TABLE_HEIGHT_M
 
 
@@ -181,3 +181,31 @@ def test_point_colors_reads_the_pixel_on_each_points_ray():
     np.testing.assert_allclose(colors[:, 1] * 255, 2 * v.ravel() + 1, atol=1e-9)
     points_S[:, 3] = np.nan
     assert np.isnan(point_colors(points_S, image, view)[3]).all()
+
+
+def test_a_new_model_after_a_pick_is_matched_to_the_old_one(tables):
+    """Table 2 modelled, its purple box taken and its white box nudged 15 mm: the four left
+    pair with their old selves, the nudged one too; the taken one pairs with nothing."""
+    centres, objects = tables
+    t2 = centres["Table2"]
+    views = views_around(t2, 0.9, 0.5, (60, 150, 240, 330))
+    before = segment_objects(*_with_views(colored_cloud(objects["Table2"], t2, views, seed=2), t2))
+    left = [o if o.name != "whiteRectangle" else dc.replace(o, xyz_m=[o.xyz_m[0] + 0.015, *o.xyz_m[1:]])
+            for o in objects["Table2"] if o.name != "purpleRectangle"]
+    after = segment_objects(*_with_views(colored_cloud(left, t2, views, seed=3), t2))
+    assert len(before) == 5 and len(after) == 4
+    pairs = match_objects(before, after)
+    assert len(pairs) == 4
+    for i, j in pairs:
+        assert before[i].kind == after[j].kind
+        assert np.linalg.norm(before[i].center_xyz - after[j].center_xyz) < 0.02
+    (taken,) = set(range(5)) - {i for i, _ in pairs}
+    assert before[taken].kind == "lying_box" and max(before[taken].footprint_m) < 0.08
+    # An object already placed (None) is skipped; nothing new pairs with nothing.
+    assert match_objects([None] + before[1:], after) == [p for p in pairs if p[0] != 0]
+    assert match_objects(before, []) == []
+
+
+def _with_views(cloud, table_xy):
+    points, colors, views = on_table(cloud, table_xy)
+    return points, colors, TABLE_HEIGHT_M, views

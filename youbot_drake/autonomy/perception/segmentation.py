@@ -24,12 +24,16 @@ The steps:
 5. each segment is fitted as a box and as an upright cylinder (box_fit); the better fit names
    the shape; a box is upright (its length within TILT_TOLERANCE_DEG of the vertical), lying
    (within it of the horizontal) or tilted; upright and lying ones are set flat.
+
+A table is modelled again after every pick (its neighbours may have moved): `match_objects`
+pairs the new model's objects with the old one's.
 """
 
 import dataclasses as dc
 import math
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
@@ -115,7 +119,9 @@ def segment_points(points: np.ndarray, colors: np.ndarray,
     colour = color_labels(colors, settings)
     if n == 0:
         return np.zeros(0, int), colour
-    eps = settings.eps_m if settings.eps_m is not None else float(np.clip(auto_eps_m(points, 2.5), EPS_RANGE_M[0], EPS_RANGE_M[1]))
+    eps = settings.eps_m
+    if eps is None:
+        eps = float(np.clip(auto_eps_m(points, 2.5), *EPS_RANGE_M))
     tree = cKDTree(points)
     pairs = tree.query_pairs(eps, output_type="ndarray")
     labelled = colour >= 0
@@ -304,3 +310,35 @@ def box_estimate(fit: BoxFit, table_top_z_m: float, num_points: int, color=None)
     return ObjectEstimate(fit.center.copy(), height, footprint, "box", float(yaw), num_points,
                           lying=kind == "lying_box", kind=kind, rotation=R.copy(), color_rgb=color,
                           fit_rms_m=fit.rms_m)
+
+
+# match_objects: an object is the same when its centre moved less than this (m) ...
+MATCH_DISTANCE_M = 0.06
+# ... and its colour's chromaticity (when both are known) by less than this.
+MATCH_CHROMA = 0.05
+
+
+def match_objects(previous, current, max_distance_m: float = MATCH_DISTANCE_M) -> list[tuple[int, int]]:
+    """Which of `current` (ObjectEstimates of a new model of a table, after a pick: neighbours
+    may have been nudged) is which of `previous`: (i, j) pairs, previous[i] is current[j], one
+    to one, the pairing with the least total centre distance among those within max_distance_m
+    whose colours agree (an estimate without a colour agrees with any). None entries of
+    previous (objects already taken) are skipped. Unpaired ones are gone, or new."""
+    rows = [i for i, o in enumerate(previous) if o is not None]
+    if not rows or not current:
+        return []
+    big = 1e6
+    cost = np.full((len(rows), len(current)), big)
+    for a, i in enumerate(rows):
+        for j, new in enumerate(current):
+            old = previous[i]
+            distance = float(np.linalg.norm(np.asarray(old.center_xyz) - np.asarray(new.center_xyz)))
+            if distance > max_distance_m or old.shape != new.shape:
+                continue
+            if old.color_rgb is not None and new.color_rgb is not None:
+                chroma = chromaticity(np.array([old.color_rgb, new.color_rgb]))
+                if np.abs(chroma[0] - chroma[1]).max() > MATCH_CHROMA:
+                    continue
+            cost[a, j] = distance
+    pairs = linear_sum_assignment(cost)
+    return [(rows[a], int(j)) for a, j in zip(*pairs) if cost[a, j] < big]
