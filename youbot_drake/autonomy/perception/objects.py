@@ -26,7 +26,6 @@ import math
 import numpy as np
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import ConvexHull, QhullError, cKDTree
-from scipy.spatial.transform import Rotation
 from sklearn.cluster import DBSCAN
 
 from youbot_drake.autonomy.perception.tables import TABLE_HEIGHT_M
@@ -176,12 +175,21 @@ def estimate_object(points: np.ndarray, table_top_z_m: float = TABLE_HEIGHT_M, c
     lying = max(footprint) > height + LYING_MARGIN_M
     # The box's axes: upright, z up and x along yaw; lying, its length (z) along the
     # footprint's long side and its x down.
-    rotation = Rotation.from_euler("z", yaw).as_matrix()
+    rotation = _yaw_matrix(yaw)
     if lying:
         long_yaw = yaw if footprint[0] >= footprint[1] else yaw + math.pi / 2
-        rotation = Rotation.from_euler("ZY", (long_yaw, math.pi / 2)).as_matrix()
+        rotation = _yaw_matrix(long_yaw) @ _QUARTER_TURN_Y
     return ObjectEstimate(center, height, footprint, shape, yaw, len(points), lying,
                           kind="lying_box" if lying else "upright_box", rotation=rotation)
+
+
+# A quarter turn about y: z to x, x to -z.
+_QUARTER_TURN_Y = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
+
+
+def _yaw_matrix(yaw_rad: float) -> np.ndarray:
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def min_area_rectangle(xy: np.ndarray):
