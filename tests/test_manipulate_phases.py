@@ -10,9 +10,9 @@ from youbot_drake.autonomy.mission.base_poses import (
     footprint_clearance_m,
     grasp_approaches,
     passable_floor,
-    place_plan,
 )
 from youbot_drake.autonomy.mission.manipulate import ManipulationSettings
+from youbot_drake.autonomy.mission.place_plan import place_plan
 from youbot_drake.autonomy.perception.objects import ObjectEstimate
 
 S = ManipulationSettings()
@@ -38,7 +38,7 @@ def passable(grid):
 def test_place_spots_in_a_corner_turn_away_from_the_walls_and_every_base_pose_is_clear():
     table = np.array([-1.2, 1.2])  # its edge 0.8 m from two walls, as house_diagonal's target
     grid = corner_room(table)
-    plan = place_plan(grid, passable(grid), table, 5, S.place_radius_m, S.staging_m, S.min_clearance_m)
+    plan = place_plan(grid, passable(grid), table, 5, S.staging_m, S.min_clearance_m, S.place)
     assert len(plan) == 5
     spots = np.array([spot for spot, *_ in plan])
     gaps = np.linalg.norm(spots[:, None] - spots[None], axis=2) + np.eye(5)

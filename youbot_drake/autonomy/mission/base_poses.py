@@ -8,11 +8,13 @@ pose is nearer the table than that, so it is checked with the chassis rectangle 
 (planning/goto.py).
 """
 
+import dataclasses as dc
 import math
 
 import numpy as np
 
 from youbot_drake.autonomy.manipulation import base_placement
+from youbot_drake.autonomy.perception.tables import TABLE_DIAMETER_M
 from youbot_drake.autonomy.planning.grid_planner import PLANNING_RADIUS_M, cost_to_go
 from youbot_drake.planar import rotate, to_local, wrap_angle
 from youbot_drake.youbot_model import CHASSIS_HALF_LENGTH_M, CHASSIS_HALF_WIDTH_M
@@ -28,19 +30,57 @@ def costs_from(grid, pose) -> np.ndarray:
     return cost_to_go(grid.costmap(PLANNING_RADIUS_M), grid.world_to_cell(pose[:2]), grid.resolution_m).costs
 
 
+def chassis_distance_m(pose, points_xy, max_m: float = 0.5) -> float:
+    """The smallest distance (m) from the chassis rectangle at pose to the points (world xy;
+    up to max_m, negative inside)."""
+    offsets = np.asarray(points_xy, dtype=float).reshape(-1, 2) - np.asarray(pose[:2], dtype=float)
+    offsets = offsets[np.abs(offsets).max(axis=1) < max_m + CHASSIS_HALF_LENGTH_M]
+    if len(offsets) == 0:
+        return max_m
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    local = offsets @ np.array([[c, -s], [s, c]])  # into the base frame (planar.to_local, inlined: a hot loop)
+    outside = np.abs(local) - (CHASSIS_HALF_LENGTH_M, CHASSIS_HALF_WIDTH_M)
+    distance = np.linalg.norm(np.maximum(outside, 0.0), axis=1) + np.minimum(outside.max(axis=1), 0.0)
+    return float(min(distance.min(), max_m))
+
+
 def footprint_clearance_m(grid, pose, max_m: float = 0.5) -> float:
     """The smallest distance (m) from the chassis rectangle at pose to an occupied cell of the
     map (up to max_m; negative inside)."""
     occupied = grid.cell_to_world(np.argwhere(grid.occupied()))
     if len(occupied) == 0:
         return max_m
-    near = np.abs(occupied - np.asarray(pose[:2], dtype=float)).max(axis=1) < max_m + CHASSIS_HALF_LENGTH_M
-    local = to_local(pose, occupied[near])
-    if len(local) == 0:
-        return max_m
-    outside = np.abs(local) - (CHASSIS_HALF_LENGTH_M, CHASSIS_HALF_WIDTH_M)
-    distance = np.linalg.norm(np.maximum(outside, 0.0), axis=1) + np.minimum(outside.max(axis=1), 0.0)
-    return float(min(distance.min() - grid.resolution_m / 2, max_m))
+    return min(chassis_distance_m(pose, occupied, max_m + grid.resolution_m / 2) - grid.resolution_m / 2, max_m)
+
+
+@dc.dataclass(frozen=True)
+class Surroundings:
+    """What the chassis must keep clear of beside one round table: the map's occupied cells
+    near it but the table's own rim (`points_xy`, world, m; each a cell `cell_m` wide), and the
+    table as the disc it is (`table_xy`, `table_radius_m`). Why the disc: the lidar's hits on
+    the rim fill cells up to a cell and a half outside it, which would keep the base further
+    off the table than the arm reaches a spot 0.2 m inside it."""
+
+    points_xy: np.ndarray
+    cell_m: float
+    table_xy: np.ndarray
+    table_radius_m: float = TABLE_DIAMETER_M / 2
+
+    @classmethod
+    def beside(cls, grid, table_xy, table_radius_m: float = TABLE_DIAMETER_M / 2, within_m: float = 2.0):
+        """The map's cells within `within_m` of the table's centre, those of its rim (up to
+        1.5 cells outside it) left out."""
+        table_xy = np.asarray(table_xy, dtype=float)[:2]
+        occupied = grid.cell_to_world(np.argwhere(grid.occupied())).reshape(-1, 2)
+        d = np.linalg.norm(occupied - table_xy, axis=1)
+        keep = (d < within_m) & (d > table_radius_m + 1.5 * grid.resolution_m)
+        return cls(occupied[keep], grid.resolution_m, table_xy, table_radius_m)
+
+    def clearance_m(self, pose, max_m: float = 0.5) -> float:
+        """The chassis' smallest gap (m) at pose to the mapped cells and to the table."""
+        cells = chassis_distance_m(pose, self.points_xy, max_m + self.cell_m / 2) - self.cell_m / 2
+        table = chassis_distance_m(pose, self.table_xy, max_m + self.table_radius_m) - self.table_radius_m
+        return float(min(cells, table, max_m))
 
 
 def around(table_xy, distance_m: float, count: int = 24) -> np.ndarray:
@@ -80,13 +120,15 @@ def model_view_poses(grid, pose, table_xy, view_distance_m: float, views: int) -
     return poses
 
 
-def docking(grid, passable, base, table_xy, staging_m: float, min_clearance_m: float):
+def docking(grid, passable, base, table_xy, staging_m: float, min_clearance_m: float, surroundings=None):
     """Where the base turns before it docks at `base` (x, y, yaw) beside a table: a point on
     passable floor (the route can end there and the base can turn there), `staging_m` or a
     little more out, from which the straight docking move keeps the chassis, at the docked
     yaw, `min_clearance_m` from everything mapped. Straight out from the table first; beside a
     wall, out at a slant or along the table's side (a sideways or a forward docking move).
-    None if none is clear."""
+    The clearance is `surroundings.clearance_m` if given (a Surroundings), else
+    `footprint_clearance_m` on the map. None if none is clear."""
+    clearance = (lambda p: footprint_clearance_m(grid, p)) if surroundings is None else surroundings.clearance_m
     out = np.asarray(base[:2]) - np.asarray(table_xy)
     out /= np.linalg.norm(out)
     for turn in np.radians([0, 45, -45, 90, -90]):
@@ -97,7 +139,7 @@ def docking(grid, passable, base, table_xy, staging_m: float, min_clearance_m: f
             if not (grid.contains(cell) and passable[tuple(cell)]):
                 continue
             line = [np.array([*(base[:2] + k / 4 * (staging - base[:2])), base[2]]) for k in range(5)]
-            if min(footprint_clearance_m(grid, p) for p in line) >= min_clearance_m:
+            if min(clearance(p) for p in line) >= min_clearance_m:
                 return staging
     return None
 
@@ -129,24 +171,3 @@ def grasp_approaches(obj, table_xy) -> list[float]:
                       key=lambda a: abs(wrap_angle(a - base_placement.approach_yaw(obj.center_xyz[:2], "cylinder", None,
                                                                              table_xy))))[:3]
     return [first + math.radians(d) for d in (0, 20, -20, 40, -40)]
-
-
-def place_plan(grid, passable, table_xy, count: int, place_radius_m: float, staging_m: float,
-               min_clearance_m: float) -> list:
-    """(spot, approach yaw, base pose, staging) for up to `count` objects on the target table:
-    spots spread evenly round it, `place_radius_m` from its centre (base_placement.place_spots), the
-    pattern turned so that as many as can be have a clear docked pose (walls may stand near a
-    side of the table)."""
-    best = []
-    for k in range(12):
-        plan = []
-        for spot in base_placement.place_spots(table_xy, count, place_radius_m, first_bearing_rad=2 * math.pi * k / (12 * count)):
-            yaw = math.atan2(table_xy[1] - spot[1], table_xy[0] - spot[0])
-            docked = docked_pose(grid, passable, table_xy, spot, [yaw], staging_m, min_clearance_m)
-            if docked is not None:
-                plan.append((np.asarray(spot, dtype=float), yaw, *docked))
-        if len(plan) > len(best):
-            best = plan
-        if len(best) == count:
-            break
-    return best
