@@ -1,9 +1,14 @@
-"""Where the manipulation phases stand the base (mission/base_poses.py), on synthetic maps."""
+"""Where the manipulation phases stand the base (mission/base_poses.py), on synthetic maps, and
+the carry and place phases stepped alone (the planner and the grasp controller played by the test)."""
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
+from youbot_drake.autonomy.manipulation.base_placement import BasePose, base_pose_beside
+from youbot_drake.autonomy.manipulation.grasp_controller import GraspStatus
 from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
 from youbot_drake.autonomy.mission.base_poses import (
     docked_pose,
@@ -12,8 +17,11 @@ from youbot_drake.autonomy.mission.base_poses import (
     passable_floor,
 )
 from youbot_drake.autonomy.mission.manipulate import ManipulationSettings
-from youbot_drake.autonomy.mission.place_plan import place_plan
+from youbot_drake.autonomy.mission.place_plan import PlaceSpot, place_plan
+from youbot_drake.autonomy.mission.state_machine import Mission, Readings
 from youbot_drake.autonomy.perception.objects import ObjectEstimate
+from youbot_drake.autonomy.planning.planner import PlannerStatus
+from synthetic_maps import TABLE_XY, room_with_table
 
 S = ManipulationSettings()
 
@@ -68,3 +76,126 @@ def test_a_box_is_approached_along_its_face_normals_the_nearest_to_the_table_cen
     for a in yaws:  # each along a face normal
         assert abs(math.remainder(a - math.radians(20), math.pi / 2)) < 1e-9
     assert abs(math.remainder(yaws[0] - math.pi, 2 * math.pi)) < math.pi / 4  # inwards first
+
+
+# ---------------------------------------------------------------- the carry and place phases
+
+
+class PlaceBench:
+    """The mission in its carry and place phases alone, holding object `held` of two on the
+    source table (synthetic_maps' table); the test plays the planner and the grasp controller.
+    The place plan is given: `spots` PlaceSpots on a target table elsewhere."""
+
+    def __init__(self, spots, held=0):
+        self.grid = room_with_table()
+        self.mission = Mission(manipulate=True)
+        m = self.mission.manipulation
+        m.tables = [SimpleNamespace(center_xy=TABLE_XY), SimpleNamespace(center_xy=np.array([-1.5, 1.5]))]
+        m.source, m.target = 0, 1
+        m.objects = [ObjectEstimate(np.array([*(TABLE_XY + [0.3, 0.0]), 0.215]), 0.06, (0.05, 0.05), "cylinder", 0.0, 100),
+                     ObjectEstimate(np.array([*(TABLE_XY + [0.0, -0.3]), 0.235]), 0.10, (0.05, 0.05), "cylinder", 0.0,
+                                    100)]
+        m._spots, m._object = list(spots), held
+        self.mission.phase = "carry"
+        self.tools = SimpleNamespace(settings=S, kinematics=None)
+        self.t = 0.0
+        self.planner = PlannerStatus(0, "idle")
+        self.arm = GraspStatus()
+
+    @property
+    def m(self):
+        return self.mission.manipulation
+
+    def tick(self):
+        r = Readings(np.array([0.0, -2.0, 0.0]), np.zeros(9), self.grid, self.planner, grasp=self.arm)
+        self.mission.tick(self.t, r, None, self.tools)
+        self.t += 0.05
+        return self.mission.phase
+
+    def planner_says(self, state):
+        self.planner = PlannerStatus(self.mission.goal.id, state)
+
+    def arm_says(self, state, message=""):
+        self.arm = GraspStatus(self.mission.grasp_request.id, state, message)
+
+
+def a_spot(xy):
+    xy = np.asarray(xy, dtype=float)
+    yaw = math.atan2(*(np.array([-1.5, 1.5]) - xy)[::-1])
+    base = base_pose_beside([-1.5, 1.5], xy, yaw).as_array()
+    return PlaceSpot(xy, yaw, base, base[:2] + [0.0, -0.3])
+
+
+def test_an_object_is_driven_to_its_spot_and_placed_there():
+    spot = a_spot([-1.2, 1.5])
+    bench = PlaceBench([spot])
+    assert bench.tick() == "carry"
+    assert bench.mission.goal.kind == "pose" and np.allclose(bench.mission.goal.pose, spot.base)
+    bench.planner_says("arrived")
+    assert bench.tick() == "place"
+    bench.tick()
+    request = bench.mission.grasp_request
+    assert request.kind == "place" and np.allclose(request.target_xyz[:2], spot.spot_xy)
+    bench.arm_says("placed")
+    assert bench.tick() == "fetch"
+    assert bench.m.placed == 1 and bench.m.given_up[0] == "placed" and bench.m.objects[0] is None
+
+
+def test_with_no_spot_left_the_object_goes_back_where_it_was_and_the_mission_ends_saying_so():
+    bench = PlaceBench([], held=1)
+    assert bench.tick() == "carry"
+    goal = bench.mission.goal
+    assert goal.kind == "pose"
+    held = bench.m.objects[1]
+    # Docked beside the source table, from where the arm reaches the object's old spot.
+    arm = BasePose(*goal.pose).arm_base_xy()
+    assert np.linalg.norm(arm - held.center_xyz[:2]) == pytest.approx(0.44, abs=1e-6)
+    bench.planner_says("arrived")
+    assert bench.tick() == "place"
+    bench.tick()
+    request = bench.mission.grasp_request
+    assert request.kind == "place" and np.allclose(request.target_xyz[:2], held.center_xyz[:2])
+    assert request.target_xyz[2] == pytest.approx(0.185 + held.height_m / 2)
+    bench.arm_says("placed")
+    assert bench.tick() == "fetch"
+    assert bench.m.placed == 0 and bench.m.put_back == [1]
+    bench.arm_says("at_rest")  # the rest request after the place
+    for _ in range(3):
+        bench.tick()
+    assert bench.mission.phase == "done" and bench.m.failure is None
+    log = " | ".join(text for _, text in bench.m.log)
+    assert "no place spot left on the target table: object 1 goes back" in log
+    assert "no place spot left on the target table: 1 objects stay" in log
+    assert bench.m.given_up[0] == "no place spot left on the target table"
+
+
+def test_a_spot_the_arm_cannot_reach_is_passed_over_for_the_next():
+    first, second = a_spot([-1.2, 1.5]), a_spot([-1.5, 1.2])
+    bench = PlaceBench([first, second])
+    bench.tick()
+    bench.planner_says("arrived")
+    bench.tick()
+    bench.tick()
+    bench.arm_says("failed", "no arm motion for the place: out of reach")
+    assert bench.tick() == "place"
+    bench.tick()
+    assert np.allclose(bench.mission.goal.pose, second.base)  # on to the next spot
+    bench.planner_says("arrived")
+    bench.tick()
+    assert bench.mission.grasp_request.kind == "place"
+    assert np.allclose(bench.mission.grasp_request.target_xyz[:2], second.spot_xy)
+    bench.arm_says("placed")
+    assert bench.tick() == "fetch" and bench.m.placed == 1
+
+
+def test_an_unreachable_place_pose_is_passed_over_and_at_the_end_the_object_goes_back():
+    bench = PlaceBench([a_spot([-1.2, 1.5])])
+    bench.tick()
+    bench.planner_says("unreachable")
+    bench.tick()
+    assert bench.tick() == "carry"
+    back = bench.mission.goal
+    assert np.linalg.norm(np.asarray(back.pose[:2]) - [1.0, 0.0]) < 1.0  # beside the source table
+    bench.planner_says("unreachable")
+    assert bench.tick() == "failed"
+    assert "still held" in bench.m.failure

@@ -36,7 +36,12 @@ def test_from_a_map_beside_table_1_it_moves_one_object_upright_onto_the_target_t
     assert len(moved) == 1, log
     assert m["object_outcomes"][moved[0]]["upright"]
     assert m["objects_placed"] == 1 and m["objects_dropped"] == 0 and m["objects_knocked_over"] == 0
+    assert m["objects_upright"] == 1
     assert m["grasp_attempts"] <= 2, log
+    assert len(m["grasp_failures"]) == m["grasp_attempts"] - 1  # each with its reason
+    assert m["object_outcomes"][moved[0]]["mission"]["left_because"] == "placed"
+    assert all(o["where"] == "Table1" for name, o in m["object_outcomes"].items()
+               if o["table"] == "Table1" and name not in moved)  # resting where they stood
     assert m["collisions"] == 0
     start = {o.name: np.array(o.xyz_m) for o in scenario.house.objects}
     for name, o in m["object_outcomes"].items():  # the others stand where they stood

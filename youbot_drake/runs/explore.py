@@ -26,7 +26,7 @@ from pydrake.systems.primitives import VectorLogSink
 
 from youbot_drake import youbot_model as ym
 from youbot_drake.autonomy.diagram import BEACON_RANGE_M, LOCALIZATION_MILESTONE, connect_autonomy, make_autonomy
-from youbot_drake.evaluation.objects import manipulation_score, object_outcomes
+from youbot_drake.evaluation.objects import manipulation_score, mission_record, object_outcomes
 from youbot_drake.evaluation.true_map import map_quality, true_map
 from youbot_drake.outputs import staged_folder, write_metrics
 from youbot_drake.planar import wrap_angle
@@ -227,6 +227,7 @@ def _manipulation_metrics(mission, sim, scenario, objects_start) -> dict:
     outcomes = object_outcomes(sim.plant, sim.plant_context, scenario, objects_start)
     return {
         **manipulation_score(outcomes, scenario),
+        **mission_record(m, outcomes, objects_start),
         "grasp_attempts": m.grasp_attempts,
         "objects_placed_believed": m.placed,
         "objects_seen_knocked_over": len(m.knocked_over),

@@ -24,9 +24,14 @@ The phases, in order (transitions.py has the table):
   reaches it sideways, a route there, then a close narrow look that refines its estimate;
 - pick: the grasp controller's pick (pre-grasp, approach, close, the check of the fingers'
   opening, lift, carry pose); a miss goes back to fetch and tries again;
-- carry: to a base pose beside the target table for the next free place spot;
+- carry: to a base pose beside the target table for the next free place spot (the place plan,
+  mission/place_plan.py, made at the first carry; a spot whose base pose turns out unreachable
+  is passed over);
 - place: the grasp controller's place (above the spot, lower, open, back out); the arm goes
-  to rest while the base drives on to fetch the next object.
+  to rest while the base drives on to fetch the next object. If the arm cannot reach the
+  spot, the base drives on to the next one. When no spot is left the object in hand goes
+  back where it was picked from on the source table, the log says so, and the mission ends
+  there (the robot never ends holding an object it could put down).
 """
 
 import dataclasses as dc
@@ -45,8 +50,8 @@ from youbot_drake.autonomy.mission.base_poses import (
     grasp_approaches,
     model_view_poses,
     passable_floor,
-    place_plan,
 )
+from youbot_drake.autonomy.mission.place_plan import PlaceSettings, place_plan
 from youbot_drake.autonomy.mission.shots import close_shots, table_shots
 from youbot_drake.autonomy.mission.steps import Drive, Grasp, Look, LookSettings
 from youbot_drake.autonomy.perception.objects import classify_table, cluster_objects, points_on_table
@@ -70,8 +75,8 @@ class ManipulationSettings:
     min_clearance_m: float = 0.05
     # Tries at each object before it is given up.
     max_attempts: int = 3
-    # Place spots on the target table: this far from its centre (m).
-    place_radius_m: float = 0.28
+    # Where the objects go on the target table (mission/place_plan.py).
+    place: PlaceSettings = dc.field(default_factory=PlaceSettings)
     # Stop after placing this many objects (None: all); tests move one.
     max_objects: int | None = None
 
@@ -97,7 +102,10 @@ class Manipulation:
         self.objects_seen = []    # the source table's model as first built (for pictures)
         self.attempts = {}        # object index -> grasp attempts so far
         self.placed = 0
+        self.put_back = []        # objects put back on the source table: no place spot was left
         self.grasp_attempts = 0
+        self.grasp_failures = []  # (t, object index, why) of each grasp that did not hold
+        self.given_up = {}        # object index -> why it was left (placed ones: "placed")
         self.knocked_over = []    # objects the robot saw lying where they had stood
         self.failure = None       # why the mission failed, if it did
         self.log = []             # (t, message): what happened, for the run's report
@@ -105,8 +113,9 @@ class Manipulation:
         self._todo = []           # what is left of the current phase, in order
         self._object = None       # the object being fetched / carried (index into objects)
         self._views = []          # view poses still to visit in model_table
-        self._place = None        # (spot xy, approach yaw) of the object in hand
-        self._spots = None        # the target table's place plan (place_plan), made at the first carry
+        self._place = None        # (spot xy, approach yaw, plan index; None: back on the source) of the object in hand
+        self._spots = None        # the target table's place plan (PlaceSpots in filling order), made at the first carry
+        self._next_spot = 0       # the plan's next spot to try
         self._undock_xy = None    # where to back out to from the pose the base is docked at
         self._resting = None      # the arm's rest request while the base drives on (Grasp)
 
@@ -274,7 +283,7 @@ class Manipulation:
                             lambda pose: close_shots(pose, obj, tools.kinematics, s.close_view_angle_rad))
         if visit == "unreachable":
             self._note(t, f"object {self._object}: grasp pose unreachable")
-            self._give_up(self._object)
+            self._give_up(self._object, "grasp pose unreachable")
             return None
         if visit != "seen":
             return None
@@ -288,7 +297,16 @@ class Manipulation:
         table = self.tables[self.source]
         if s.max_objects is not None and self.placed >= s.max_objects:
             return None
-        left = [i for i, o in enumerate(self.objects) if o is not None and self.attempts.get(i, 0) < s.max_attempts]
+        if self._spots is not None and self._next_spot >= len(self._spots):
+            left = sum(o is not None and i not in self.given_up for i, o in enumerate(self.objects))
+            if left:
+                self._note(t, f"no place spot left on the target table: {left} objects stay on the source table")
+                for i, o in enumerate(self.objects):
+                    if o is not None and i not in self.given_up:
+                        self._give_up(i, "no place spot left on the target table")
+            return None
+        left = [i for i, o in enumerate(self.objects)
+                if o is not None and i not in self.given_up and self.attempts.get(i, 0) < s.max_attempts]
         passable = passable_floor(r.grid)
         for i in sorted(left, key=lambda i: np.linalg.norm(self.objects[i].center_xyz[:2] - r.pose[:2])):
             obj = self.objects[i]
@@ -297,11 +315,11 @@ class Manipulation:
             if docked is not None:
                 return i, docked
             self._note(t, f"object {i}: no clear base pose beside the table")
-            self._give_up(i)
+            self._give_up(i, "no clear base pose beside the table")
         return None
 
-    def _give_up(self, i):
-        self.attempts[i] = 10**6
+    def _give_up(self, i, why: str):
+        self.given_up.setdefault(i, why)
 
     def _refine(self, i, points_W, camera_xy, t) -> bool:
         """The close look's estimate of where the object stands now (it may have been nudged).
@@ -315,7 +333,7 @@ class Manipulation:
             # Nothing where the model has it: it was moved or knocked off, or it never was
             # (a ghost of a badly merged view). Grasping there would close on air.
             self._note(t, f"object {i}: the close look sees nothing where it should stand: giving it up")
-            self._give_up(i)
+            self._give_up(i, "not where the model has it")
             return False
         new = min(found, key=lambda o: np.linalg.norm(o.center_xyz[:2] - old.center_xyz[:2]))
         # Knocked over: now as low as a lying object (0.05 m) and lying, or well lower than it
@@ -325,7 +343,7 @@ class Manipulation:
             self._note(t, f"object {i} was knocked over (now {new.height_m * 100:.0f} cm high, "
                           f"{old.height_m * 100:.0f} cm before): giving it up")
             self.knocked_over.append(i)
-            self._give_up(i)
+            self._give_up(i, "knocked over")
             return False
         yaw = new.yaw_rad if (old.shape == "box" and new.shape == "box") else old.yaw_rad
         centre = np.array([new.center_xyz[0], new.center_xyz[1], old.center_xyz[2]])
@@ -344,8 +362,10 @@ class Manipulation:
             self.attempts[self._object] = self.attempts.get(self._object, 0) + 1
             width = min(obj.footprint_m)
             if not graspable(width):
-                self._note(t, f"object {self._object}: {width * 1e3:.0f} mm across, wider than the gripper opens")
-                self._give_up(self._object)
+                why = f"{width * 1e3:.0f} mm across, wider than the gripper opens"
+                self._note(t, f"object {self._object}: {why}")
+                self.grasp_failures.append((float(t), self._object, why))
+                self._give_up(self._object, why)
                 return "missed"
             table_xy = self.tables[self.source].center_xy
             yaw = base_placement.approach_yaw(obj.center_xyz[:2], obj.shape, obj.yaw_rad, table_xy)
@@ -358,42 +378,86 @@ class Manipulation:
         self._note(t, f"object {self._object}: {outcome.message}")
         if outcome.state == "held":
             return "grasped"
+        self.grasp_failures.append((float(t), self._object, f"{outcome.state}: {outcome.message}"))
+        if self.attempts[self._object] >= tools.settings.max_attempts:
+            self._give_up(self._object, f"{self.attempts[self._object]} grasps missed")
         self._to_rest(mission)  # from where the miss left the arm
         return "missed"
 
     # -- carry ----------------------------------------------------------------------------
 
     def carry(self, t, r, tools, mission):
-        s = tools.settings
-        target = self.tables[self.target]
+        drive = self._drive_to_place(t, r, tools, mission)
+        if drive == "arrived":
+            return "at_place"
+        return "unreachable" if drive == "stuck" else None
+
+    def _drive_to_place(self, t, r, tools, mission):
+        """Steps the drive to where the object in hand goes next (the next spot of the place
+        plan, or back on the source table when none is left): "arrived", None on the way, or
+        "stuck" (`failure` says why) when not even the way back is open."""
         if self._step is None:
-            if self._spots is None:
-                self._spots = place_plan(r.grid, passable_floor(r.grid), target.center_xy, len(self.objects),
-                                         s.place_radius_m, s.staging_m, s.min_clearance_m)
-                self._note(t, f"target table: {len(self._spots)} place spots with a clear base pose")
-            if self.placed >= len(self._spots):
-                self.failure = "no clear base pose beside the target table for another object"
-                self._note(t, self.failure)
-                return "unreachable"
-            spot, yaw, base, staging = self._spots[self.placed]
-            self._place = (spot, yaw)
-            self._step = self._go(mission, base, staging)
+            self._step = self._next_place(t, r, tools, mission)
+            if self._step is None:
+                return "stuck"
         status = self._drive(r)
         if status == "arrived":
             self._step = None
-            return "at_place"
+            return "arrived"
         if status == "unreachable":
-            self.failure = "the target table's place pose is unreachable"
-            self._note(t, self.failure)
-            return "unreachable"
+            self._step = None
+            if self._place[2] is None:
+                self.failure = f"object {self._object}: the way back to the source table is unreachable: it is still held"
+                self._note(t, self.failure)
+                return "stuck"
+            self._note(t, f"place spot {self._place[2]}: its base pose is unreachable: on to the next")
         return None
+
+    def _next_place(self, t, r, tools, mission):
+        """The Drive to where the object in hand goes next; None if nowhere (`failure` says why)."""
+        s = tools.settings
+        if self._spots is None:
+            target = self.tables[self.target]
+            self._spots = place_plan(r.grid, passable_floor(r.grid), target.center_xy, len(self.objects),
+                                     s.staging_m, s.min_clearance_m, s.place)
+            self._note(t, f"target table: {len(self._spots)} place spots with a clear base pose")
+        if self._next_spot < len(self._spots):
+            spot = self._spots[self._next_spot]
+            self._place = (spot.spot_xy, spot.approach_yaw_rad, self._next_spot)
+            self._next_spot += 1
+            return self._go(mission, spot.base, spot.staging_xy)
+        if self._place is not None and self._place[2] is None:
+            return None  # the way back was tried already
+        # No spot left: back where it was picked from, approached from a clear side.
+        obj, table = self.objects[self._object], self.tables[self.source]
+        docked = docked_pose(r.grid, passable_floor(r.grid), table.center_xy, obj.center_xyz[:2],
+                             grasp_approaches(obj, table.center_xy), s.staging_m, s.min_clearance_m)
+        if docked is None:
+            self.failure = (f"object {self._object}: no place spot left on the target table and no clear base pose "
+                            f"to put it back on the source table: it is still held")
+            self._note(t, self.failure)
+            return None
+        base, staging = docked
+        arm = base_placement.BasePose(*(float(v) for v in base)).arm_base_xy()
+        yaw = math.atan2(obj.center_xyz[1] - arm[1], obj.center_xyz[0] - arm[0])
+        self._note(t, f"no place spot left on the target table: object {self._object} goes back where it was "
+                      f"on the source table")
+        self._place = (np.array(obj.center_xyz[:2], dtype=float), yaw, None)
+        return self._go(mission, base, staging)
 
     # -- place ----------------------------------------------------------------------------
 
     def place(self, t, r, tools, mission):
         obj = self.objects[self._object]
+        if isinstance(self._step, Drive) or (self._step is None and self._place is None):
+            # After a place the arm could not make: on to the next spot (or back).
+            drive = self._drive_to_place(t, r, tools, mission)
+            if drive == "stuck":
+                return "unreachable"
+            if drive != "arrived":
+                return None
         if self._step is None:
-            spot, yaw = self._place
+            spot, yaw, _ = self._place
             centre = (spot[0], spot[1], TABLE_HEIGHT_M + obj.height_m / 2)
             self._step = Grasp(mission.grasp("place", base_pose=r.pose, target_xyz=centre, approach_yaw_rad=yaw,
                                            table_top_z_m=TABLE_HEIGHT_M))
@@ -401,13 +465,25 @@ class Manipulation:
         if outcome is None:
             return None
         self._step = None
+        where = "back on the source table" if self._place[2] is None else f"at place spot {self._place[2]}"
         if outcome.state != "placed":
-            self.failure = f"the object was not placed: {outcome.message}"
-            self._note(t, self.failure)
-            return "unreachable"
+            # No arm motion was made: the object is still held, the arm in the carry pose.
+            self._note(t, f"object {self._object}: no place {where}: {outcome.message}")
+            if self._place[2] is None:
+                self.failure = f"object {self._object} could not be put back: {outcome.message}: it is still held"
+                self._note(t, self.failure)
+                return "unreachable"
+            self._place = None  # the next tick drives on to the next spot
+            return None
         self._to_rest(mission)
-        self.placed += 1
-        self._note(t, f"object {self._object} placed ({self.placed} so far)")
+        if self._place[2] is None:
+            self.put_back.append(self._object)
+            self._note(t, f"object {self._object} put back on the source table")
+            self._give_up(self._object, "put back on the source table: no place spot left")
+        else:
+            self.placed += 1
+            self._note(t, f"object {self._object} placed ({self.placed} so far)")
+            self._give_up(self._object, "placed")
         self.objects[self._object] = None
-        self._give_up(self._object)
+        self._place = None
         return "placed"
