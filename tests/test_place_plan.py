@@ -11,7 +11,7 @@ import pytest
 from youbot_drake.autonomy.manipulation.base_placement import BasePose, base_pose_beside, chassis_clearance_m
 from youbot_drake.autonomy.manipulation.pick_and_place import carry_configuration, plan_place
 from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
-from youbot_drake.autonomy.mission.base_poses import footprint_clearance_m, passable_floor
+from youbot_drake.autonomy.mission.base_poses import Surroundings, footprint_clearance_m, passable_floor
 from youbot_drake.autonomy.mission.manipulate import ManipulationSettings
 from youbot_drake.autonomy.mission.place_plan import (
     PlaceSettings,
@@ -141,3 +141,21 @@ def test_a_sweep_starts_after_the_longest_unreachable_run():
     assert sweep_start([True, False, False, True, True, False]) == 3
     assert sweep_start([False, True, True, False, False, False]) == 1  # the run wraps round index 0
     assert sweep_start([True] * 4) == 0 and sweep_start([False] * 4) == 0
+
+
+def test_the_surroundings_leave_out_the_tables_rim_cells_but_keep_the_table_and_the_walls():
+    scenario = load_scenario("corner_table")
+    grid, table = robot_map(scenario), target_xy(scenario)
+    # The rim as the lidar maps it: cells up to 0.43 m from the centre.
+    rows, cols = np.indices(grid.shape)
+    xy = grid.cell_to_world(np.stack([rows, cols], axis=-1))
+    grid.logodds[np.abs(np.linalg.norm(xy - table, axis=-1) - 0.4) < 0.03] = grid.settings.max_logodds
+    around = Surroundings.beside(grid, table)
+    assert len(around.points_xy) > 0  # the walls
+    assert np.linalg.norm(around.points_xy - table, axis=1).min() > 0.4 + 0.05
+    # Side-on to the table, its side 0.06 m off the rim: 0.06 m clear, where the rim's cells
+    # would leave too little.
+    base = base_pose_beside(table, table + [-0.21, 0.0], 0.0, min_clearance_m=0.0).as_array()
+    assert around.clearance_m(base) == pytest.approx(0.06, abs=1e-9)
+    assert footprint_clearance_m(grid, base) < S.min_clearance_m
+    assert around.clearance_m([table[0] + 0.9, table[1], 0.0]) < 0  # in the east wall
