@@ -1,5 +1,5 @@
-"""The robot's knowledge of its own body: arm forward kinematics, inverse kinematics and the
-camera's mount, all in the BASE frame.
+"""The robot's knowledge of its own body: arm forward kinematics, inverse kinematics, the
+camera's mount and the platform's slots, all in the BASE frame.
 
 `YoubotKinematics` loads models/youbot/youbot.sdf alone (no house, no objects) into a plant
 of its own and locks every joint but the arm's, so it knows nothing of the world: the robot's
@@ -77,6 +77,10 @@ class YoubotKinematics:
         # The J0 axis in B (the arm base frame's origin): where seeds aim from.
         self.arm_base_in_base = plant.GetFrameByName(ym.ARM_BASE_FRAME, instance).CalcPose(
             context, self.base_frame).translation()
+        # The platform's slots (X_BS: on each pocket's floor, x away from the J0 axis), from the
+        # model's frames: the platform is the robot's own body (ym.PLATFORM_SLOTS_B).
+        self.slots_in_base = tuple(plant.GetFrameByName(name, instance).CalcPose(context, self.base_frame)
+                                   for name in ym.PLATFORM_SLOT_FRAMES)
 
     # The module's function, at hand wherever a YoubotKinematics is.
     world_from_base = staticmethod(world_from_base)
