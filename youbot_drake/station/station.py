@@ -73,10 +73,14 @@ def add_world(plant, scenario: Scenario):
 
 
 def rest_objects_on_supports(plant, scene_graph, scenario: Scenario) -> None:
-    """Only an object's support spheres touch the house (see house.py for why)."""
+    """Only an object's support spheres touch the house and the youBot's platform pockets
+    (see house.py for why)."""
     house = plant.GetModelInstanceByName("house")
-    furniture = GeometrySet(plant.GetCollisionGeometriesForBody(plant.GetBodyByName("house", house)))
     inspector = scene_graph.model_inspector()
+    base = plant.GetBodyByName(ym.BASE_LINK, plant.GetModelInstanceByName(ym.MODEL_NAME))
+    pockets = [g for g in plant.GetCollisionGeometriesForBody(base)
+               if inspector.GetName(g).split("::")[-1].startswith(ym.PLATFORM_SLOT_FRAMES)]
+    furniture = GeometrySet(plant.GetCollisionGeometriesForBody(plant.GetBodyByName("house", house)) + pockets)
     manager = scene_graph.collision_filter_manager()
     for obj in scenario.house.objects:
         body = plant.GetBodyByName(obj.name)

@@ -1,6 +1,6 @@
-"""The GraspController system: pick, place and rest requests in; arm and gripper commands and a
-status out. It is the one place the robot's arm motions are planned (the side-grasp plans, on
-the robot's own `YoubotKinematics`) and played.
+"""The GraspController system: pick, place, stage, unstage and rest requests in; arm and
+gripper commands and a status out. It is the one place the robot's arm motions are planned
+(the side-grasp plans, on the robot's own `YoubotKinematics`) and played.
 
 A pick, a place and a rest are each a few stages played one after the other (`STAGES`):
 - pick: reach (to the pre-grasp, then the straight approach; open), close (the gripper shuts
@@ -10,7 +10,9 @@ A pick, a place and a rest are each a few stages played one after the other (`ST
 - place: lower (to above the spot, then straight down; closed), open (for `open_s`), retreat
   (back out along the approach and up; open);
 - rest: to_rest, the place plan's last motion after a place, else a joint-space move from
-  the arm's current command to ym.REST_POSE_RAD; open.
+  the arm's current command to ym.REST_POSE_RAD; open;
+- stage (the object in hand into a platform slot, platform.py): lower, open, retreat (back
+  out and up, then to the carry pose); unstage (out of a slot): as a pick.
 An arm motion is held at its end for `settle_s` before what follows reads the encoders.
 
 The state is what a run changes: the commands (discrete, so the plant's steps read them
@@ -33,6 +35,7 @@ from youbot_drake import ticks
 from youbot_drake import youbot_model as ym
 from youbot_drake.autonomy.manipulation.arm_motion import ArmMotion, MotionTiming, join, joint_move
 from youbot_drake.autonomy.manipulation.kinematics import IkFailure, YoubotKinematics
+from youbot_drake.autonomy.manipulation.platform import plan_stage, plan_unstage
 from youbot_drake.autonomy.manipulation.pick_and_place import (
     HELD_MIN_OPENING_M,
     CarryPose,
@@ -42,8 +45,8 @@ from youbot_drake.autonomy.manipulation.pick_and_place import (
     plan_place,
 )
 
-KINDS = ("none", "pick", "place", "rest")
-STATES = ("idle", "busy", "held", "missed", "placed", "at_rest", "failed")
+KINDS = ("none", "pick", "place", "rest", "stage", "unstage")
+STATES = ("idle", "busy", "held", "missed", "placed", "staged", "at_rest", "failed")
 
 
 def graspable(width_m: float) -> bool:
@@ -61,6 +64,10 @@ class GraspRequest:
     grasp check (the smaller side of its footprint), `table_top_z_m` the table top's height.
     kind "place": put the object in hand down with its centre at `target_xyz`, same
     conventions (the width is not used). kind "rest": the arm to its rest pose, gripper open.
+    kind "stage": put the object in hand into platform slot `slot` (0 .. 2,
+    ym.PLATFORM_SLOTS_B); kind "unstage": take the object in slot `slot` into the hand (its
+    width across the fingers `object_width_m`, for the grasp check, as a pick's). Both need
+    the object's height `object_height_m`; the base pose, target and table are not used.
     A request whose `id` differs from the last one started starts at once, whatever is
     playing; the same id again is ignored. The default (id 0, kind "none") asks nothing.
     """
@@ -72,10 +79,15 @@ class GraspRequest:
     approach_yaw_rad: float = math.nan
     object_width_m: float = math.nan
     table_top_z_m: float = math.nan
+    slot: int = -1
+    object_height_m: float = math.nan
 
     def __post_init__(self):
         if self.kind not in KINDS:
             raise ValueError(f"GraspRequest.kind: expected one of {', '.join(KINDS)}, got {self.kind!r}")
+        if self.kind in ("stage", "unstage"):
+            self._check_platform()
+            return
         if self.kind not in ("pick", "place"):
             return
         for name, size in (("base_pose", 3), ("target_xyz", 3)):
@@ -90,14 +102,26 @@ class GraspRequest:
             raise ValueError(f"GraspRequest.object_width_m: expected a width between 0 and the gripper's "
                              f"{ym.GRIPPER_OPEN_M} m opening, got {self.object_width_m!r}")
 
+    def _check_platform(self):
+        if not 0 <= self.slot < len(ym.PLATFORM_SLOTS_B):
+            raise ValueError(f"GraspRequest.slot: a {self.kind} needs a platform slot 0..{len(ym.PLATFORM_SLOTS_B) - 1}, "
+                             f"got {self.slot!r}")
+        if not 0.0 < self.object_height_m <= ym.PLATFORM_MAX_OBJECT_HEIGHT_M:
+            raise ValueError(f"GraspRequest.object_height_m: a {self.kind} needs a height up to "
+                             f"{ym.PLATFORM_MAX_OBJECT_HEIGHT_M} m, got {self.object_height_m!r}")
+        if self.kind == "unstage" and not graspable(self.object_width_m):
+            raise ValueError(f"GraspRequest.object_width_m: expected a width between 0 and the gripper's "
+                             f"{ym.GRIPPER_OPEN_M} m opening, got {self.object_width_m!r}")
+
 
 @dc.dataclass(frozen=True)
 class GraspStatus:
     """How the last request stands. `state`: "idle" (nothing asked yet), "busy", "held" (pick
-    done: the object in hand, the arm in the carry pose), "missed" (pick failed: the fingers
-    closed on nothing, or the object slipped out while lifting; the gripper is open and the
+    or unstage done: the object in hand, the arm in the carry pose), "missed" (pick failed:
+    the fingers closed on nothing, or the object slipped out while lifting; the gripper is open and the
     arm backed out, or in the carry pose after a slip), "placed" (the object let go, the arm
-    retreated clear of it), "at_rest", "failed" (no arm motion was made: `message` says why).
+    retreated clear of it), "staged" (the object let go in its slot, the arm in the carry
+    pose, empty), "at_rest", "failed" (no arm motion was made: `message` says why).
     While busy, `message` names the stage; at the end, what happened (the grasp check's
     reading, the IK failure)."""
 
@@ -169,9 +193,12 @@ def start_job(request: GraspRequest, t: float, job: Job, arm_measured, arm_comma
     and status and no motion."""
     common = dict(request_id=request.id, kind=request.kind, start_s=t, object_width_m=request.object_width_m)
     try:
-        if request.kind == "pick":
-            plan = plan_pick(kin, np.array(request.base_pose), np.array(request.target_xyz), request.approach_yaw_rad,
-                             request.table_top_z_m, arm_measured, s.grasp, s.carry, s.timing)
+        if request.kind in ("pick", "unstage"):
+            if request.kind == "pick":
+                plan = plan_pick(kin, np.array(request.base_pose), np.array(request.target_xyz), request.approach_yaw_rad,
+                                 request.table_top_z_m, arm_measured, s.grasp, s.carry, s.timing)
+            else:
+                plan = plan_unstage(kin, request.slot, request.object_height_m, arm_measured, s.grasp, s.carry, s.timing)
             motions = {"reach": join([plan.to_pre_grasp.arm, plan.approach.arm]), "back_out": plan.retreat.arm,
                        "lift": join([plan.lift.arm, plan.to_carry.arm])}
             new = Job(stage="reach", motions=motions, grasp_offset_z_m=plan.grasp_offset_z_m, **common)
@@ -180,6 +207,12 @@ def start_job(request: GraspRequest, t: float, job: Job, arm_measured, arm_comma
                               request.table_top_z_m, arm_measured, job.grasp_offset_z_m, s.grasp, s.carry, s.timing)
             motions = {"lower": join([plan.to_pre_place.arm, plan.lower.arm]), "retreat": plan.retreat.arm,
                        "to_rest": plan.to_rest.arm}
+            new = Job(stage="lower", motions=motions, grasp_offset_z_m=job.grasp_offset_z_m, **common)
+        elif request.kind == "stage":
+            plan = plan_stage(kin, request.slot, request.object_height_m, arm_measured, job.grasp_offset_z_m,
+                              s.grasp, s.carry, s.timing)
+            motions = {"lower": join([plan.to_pre_stage.arm, plan.lower.arm]),
+                       "retreat": join([plan.retreat.arm, plan.to_carry.arm])}
             new = Job(stage="lower", motions=motions, grasp_offset_z_m=job.grasp_offset_z_m, **common)
         else:
             if job.kind == "place" and job.stage == "done" and "to_rest" in job.motions:
@@ -245,6 +278,8 @@ def _next(job: Job, t: float, opening_m: float, arm, gripper):
     if job.stage == "open":
         return then("retreat")
     if job.stage == "retreat":
+        if job.kind == "stage":
+            return end("staged", "staged", gripper)
         return end("placed", "placed", gripper, keep=("to_rest",))
     assert job.stage == "to_rest", job.stage
     return end("at_rest", "at rest", gripper)
