@@ -63,17 +63,15 @@ FINGER_TRAVEL_M = 0.0375
 
 # The platform: three pockets on a tray over the chassis' front, where the robot stages objects
 # it carries (models/youbot/youbot.sdf says why there). Slot k is where a staged object's bottom
-# centre sits, on its pocket's floor: PLATFORM_SLOT_REACH_M out from the J0 axis at J0 =
-# PLATFORM_SLOT_J0_RAD[k], PLATFORM_FLOOR_Z_M above the base frame, the pocket turned to face
-# the J0 axis, as an object held in the side grasp is. The model's platform_slot_k frames agree
+# centre sits, on its pocket's floor: PLATFORM_SLOTS_POLAR[k] = (m out from the J0 axis, J0
+# angle rad), PLATFORM_FLOOR_Z_M above the base frame, the pocket turned to face the J0 axis, as
+# an object held in the side grasp is. The model's platform_slot_k frames agree
 # (tests/test_platform.py).
-PLATFORM_SLOT_REACH_M = 0.38
-PLATFORM_SLOT_J0_RAD = tuple(np.radians((22.0, 0.0, -22.0)))
+PLATFORM_SLOTS_POLAR = ((0.34, math.radians(24.0)), (0.38, 0.0), (0.34, math.radians(-24.0)))
 PLATFORM_FLOOR_Z_M = 0.165
 # Each slot as (x m, y m, z m, yaw rad) in the base frame.
-PLATFORM_SLOTS_B = tuple(
-    (ARM_BASE_X_M + PLATFORM_SLOT_REACH_M * math.cos(a), PLATFORM_SLOT_REACH_M * math.sin(a), PLATFORM_FLOOR_Z_M, a)
-    for a in PLATFORM_SLOT_J0_RAD)
+PLATFORM_SLOTS_B = tuple((ARM_BASE_X_M + r * math.cos(a), r * math.sin(a), PLATFORM_FLOOR_Z_M, a)
+                         for r, a in PLATFORM_SLOTS_POLAR)
 # The pocket inside (m, square) and its rim's height above the floor (m); its collision
 # geometries are named PLATFORM_SLOT_FRAMES[k] + "_floor", "_front", "_back", "_left", "_right".
 PLATFORM_POCKET_INSIDE_M = 0.062
