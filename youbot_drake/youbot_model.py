@@ -67,7 +67,7 @@ FINGER_TRAVEL_M = 0.0375
 # angle rad), PLATFORM_FLOOR_Z_M above the base frame, the pocket turned to face the J0 axis, as
 # an object held in the side grasp is. The model's platform_slot_k frames agree
 # (tests/test_platform.py).
-PLATFORM_SLOTS_POLAR = ((0.34, math.radians(24.0)), (0.38, 0.0), (0.34, math.radians(-24.0)))
+PLATFORM_SLOTS_POLAR = ((0.34, math.radians(24.0)), (0.39, 0.0), (0.34, math.radians(-24.0)))
 PLATFORM_FLOOR_Z_M = 0.165
 # Each slot as (x m, y m, z m, yaw rad) in the base frame.
 PLATFORM_SLOTS_B = tuple((ARM_BASE_X_M + r * math.cos(a), r * math.sin(a), PLATFORM_FLOOR_Z_M, a)

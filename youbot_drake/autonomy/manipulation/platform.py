@@ -43,17 +43,17 @@ class PlatformMoves:
     """The straight moves at a slot (m), shorter than at a table: the rim is 0.01 m high.
     `lower_m`: down into the pocket; `retreat_up_m`: up after backing out `approach_m`
     (which is also how far back an unstage starts its approach); `lift_m`: up out of the
-    pocket. `keep_out_m`: how far (horizontally) the gripper's centre line and the object in
-    hand stay from another slot's centre below the tallest object it may hold (its pocket's
-    half diagonal 0.051 m and the palm's half width 0.05 m)."""
+    pocket.
+
+    Each slot's keep-out (`check_slots_clear`), in its frame: the pocket's outline (0.036 m
+    from its centre) and `margin_m` around it, from under its floor plate (0.01 m thick) to
+    over the tallest object a slot holds, each by `margin_m` too."""
 
     approach_m: float = 0.05
     lower_m: float = 0.05
     retreat_up_m: float = 0.03
     lift_m: float = 0.05
-    keep_out_m: float = 0.10
-    # Above the tallest object a slot holds, by this much (m), the gripper may pass over it.
-    clear_above_m: float = 0.02
+    margin_m: float = 0.005
 
     def grasp(self, grasp: SideGrasp) -> SideGrasp:
         """The side grasp with these moves."""
@@ -94,21 +94,46 @@ def _slot_target(kin: YoubotKinematics, slot: int, object_height_m: float):
     return center, float(floor[2]), yaw
 
 
-def check_slots_clear(kin: YoubotKinematics, motion: ArmMotion, slot: int, hang_m: float,
+# The gripper as points in its tip frame G (z the approach, y the fingers' travel): a grid on
+# the box around the open pads (0.025 x 0.094 x 0.045 m about the tip) and one on the palm
+# (0.05 x 0.10 x 0.04 m, centred 0.061 m behind the tip).
+GRIPPER_POINTS_G = np.array(
+    [[x, y, z] for x in (-0.0125, 0.0, 0.0125) for y in (-0.047, 0.0, 0.047) for z in (-0.0225, 0.0, 0.0225)]
+    + [[x, y, z] for x in (-0.025, 0.0, 0.025) for y in (-0.05, 0.0, 0.05) for z in (-0.081, -0.041)]).T
+# The held object's bottom corners, from its bottom centre (m): 0.05 m wide, turned with the grasp.
+HELD_HALF_WIDTH_M = 0.025
+
+
+def _keep_out(moves: PlatformMoves):
+    """A slot's keep-out box in its frame: (low, high) corners."""
+    half = ym.PLATFORM_POCKET_INSIDE_M / 2 + 0.005 + moves.margin_m  # the rim's 5 mm walls
+    low = np.array([-half, -half, -0.01 - moves.margin_m])
+    return low, np.array([half, half, ym.PLATFORM_MAX_OBJECT_HEIGHT_M + moves.margin_m])
+
+
+def check_slots_clear(kin: YoubotKinematics, motion: ArmMotion, slot: int, hang_m: float | None,
                       moves: PlatformMoves = PlatformMoves(), step_s: float = 0.05) -> None:
-    """Raises PlanFailure if, anywhere along the motion, the gripper tip or the bottom of the
-    object in hand (`hang_m` below the tip; 0 for an empty gripper) comes within
-    `moves.keep_out_m` of another slot's centre (horizontally) lower than the tallest object it
-    may hold plus `moves.clear_above_m`."""
-    others = [(j, X.translation()) for j, X in enumerate(kin.slots_in_base) if j != slot]
+    """Raises PlanFailure if, anywhere along the motion (sampled every `step_s`), the gripper
+    (pads and palm: GRIPPER_POINTS_G) or the bottom of the object in hand (`hang_m` below the
+    tip; None for an empty gripper) comes into another slot's keep-out (PlatformMoves)."""
+    others = [(j, X.inverse()) for j, X in enumerate(kin.slots_in_base) if j != slot]
+    low, high = _keep_out(moves)
     for t in np.arange(0.0, motion.duration_s + step_s / 2, step_s):
-        tip = kin.tip_in_base(motion.arm_at(t)).translation()
-        for p in (tip, tip - [0.0, 0.0, hang_m]):
-            for j, s in others:
-                near = np.hypot(*(p[:2] - s[:2])) < moves.keep_out_m
-                if near and p[2] < s[2] + ym.PLATFORM_MAX_OBJECT_HEIGHT_M + moves.clear_above_m:
-                    raise PlanFailure(f"{motion.name}: at {t:.2f} s the gripper comes into platform slot {j} "
-                                      f"(at {np.round(p, 3).tolist()}, base frame)")
+        X_BG = kin.tip_in_base(motion.arm_at(t))
+        R = X_BG.rotation().matrix()
+        points = R @ GRIPPER_POINTS_G + X_BG.translation()[:, None]
+        if hang_m is not None:
+            along = np.array([R[0, 2], R[1, 2], 0.0]) / max(np.hypot(R[0, 2], R[1, 2]), 1e-9)
+            bottom = X_BG.translation() - [0.0, 0.0, hang_m]
+            corners = [bottom + HELD_HALF_WIDTH_M * (a * along + f * R[:, 1]) for a in (-1, 1) for f in (-1, 1)]
+            points = np.column_stack([points, bottom, *corners])
+        for j, X_SB in others:
+            p_S = X_SB.rotation().matrix() @ points + X_SB.translation()[:, None]
+            inside = np.all((p_S >= low[:, None]) & (p_S <= high[:, None]), axis=0)
+            if inside.any():
+                where = points[:, int(np.flatnonzero(inside)[0])]
+                raise PlanFailure(f"{motion.name}: at {t:.2f} s the gripper comes into platform slot {j} "
+                                  f"(at {np.round(where, 3).tolist()}, base frame)")
 
 
 def plan_stage(kin: YoubotKinematics, slot: int, object_height_m: float, start_q,
@@ -129,7 +154,7 @@ def plan_stage(kin: YoubotKinematics, slot: int, object_height_m: float, start_q
     to_carry = ArmMotion.joined("to_carry", to_carry_path, q_out, ym.GRIPPER_OPEN_M, timing)
     plan = StagePlan(slot, dc.replace(place.to_pre_place, name="to_pre_stage"), place.lower, place.retreat, to_carry)
     hang = float(place.place_tip_W[2] - moves.grasp(grasp).place_gap_m - floor_z)  # tip to the object's bottom
-    for motion, below in ((plan.to_pre_stage, hang), (plan.lower, hang), (plan.retreat, 0.0), (plan.to_carry, 0.0)):
+    for motion, below in ((plan.to_pre_stage, hang), (plan.lower, hang), (plan.retreat, None), (plan.to_carry, None)):
         check_slots_clear(kin, motion, slot, below, moves)
     return plan
 
@@ -144,7 +169,7 @@ def plan_unstage(kin: YoubotKinematics, slot: int, object_height_m: float, start
     center_W, floor_z, yaw = _slot_target(kin, slot, object_height_m)
     plan = plan_pick(kin, BASE_AT_ORIGIN, center_W, yaw, floor_z, start_q, moves.grasp(grasp), carry, timing)
     hang = float(plan.grasp_tip_W[2] - floor_z)
-    for motion, below in ((plan.to_pre_grasp, 0.0), (plan.approach, 0.0), (plan.retreat, 0.0),
+    for motion, below in ((plan.to_pre_grasp, None), (plan.approach, None), (plan.retreat, None),
                           (plan.lift, hang), (plan.to_carry, hang)):
         check_slots_clear(kin, motion, slot, below, moves)
     return plan
