@@ -24,9 +24,17 @@ The phases, in order (transitions.py has the table):
   reaches it sideways, a route there, then a close narrow look that refines its estimate;
 - pick: the grasp controller's pick (pre-grasp, approach, close, the check of the fingers'
   opening, lift, carry pose); a miss goes back to fetch and tries again;
+- stage: while a platform slot is free and another object is left to fetch, the object in
+  hand goes into a slot (the grasp controller's stage) and the robot fetches the next one: a
+  trip carries up to four objects, three on the platform and one in hand;
 - carry: to a base pose beside the target table for the next free place spot;
-- place: the grasp controller's place (above the spot, lower, open, back out); the arm goes
-  to rest while the base drives on to fetch the next object.
+- place: the grasp controller's place (above the spot, lower, open, back out); then, if
+  objects are on the platform, unstage: the next one into the hand (the grasp controller's
+  unstage) and carry it to the next spot; else the arm goes to rest while the base drives on
+  to fetch the next object. When nothing is left to fetch and objects are on the platform,
+  fetch unloads them the same way.
+The arm goes to rest only while the platform is empty (the rest pose's gripper hangs under
+the middle slot: models/youbot/youbot.sdf).
 """
 
 import dataclasses as dc
@@ -34,6 +42,7 @@ import math
 
 import numpy as np
 
+from youbot_drake import youbot_model as ym
 from youbot_drake.autonomy.manipulation import base_placement
 from youbot_drake.autonomy.manipulation.grasp_controller import graspable
 from youbot_drake.autonomy.mission.base_poses import (
@@ -74,6 +83,8 @@ class ManipulationSettings:
     place_radius_m: float = 0.28
     # Stop after placing this many objects (None: all); tests move one.
     max_objects: int | None = None
+    # Stage objects on the platform and carry several a trip (False: one at a time, in hand).
+    use_platform: bool = True
 
 
 @dc.dataclass
@@ -109,6 +120,8 @@ class Manipulation:
         self._spots = None        # the target table's place plan (place_plan), made at the first carry
         self._undock_xy = None    # where to back out to from the pose the base is docked at
         self._resting = None      # the arm's rest request while the base drives on (Grasp)
+        self.staged = {}          # platform slot -> index of the object standing in it
+        self._slot = None         # the slot being staged into or unstaged from
 
     # -- helpers --------------------------------------------------------------------------
 
@@ -266,6 +279,8 @@ class Manipulation:
         if self._step is None:
             choice = self._choose_object(t, r, tools)
             if choice is None:
+                if self.staged:
+                    return "unload"
                 return "nothing_left" if self._arm_rested(r) else None  # the arm's last motion first
             self._object, (base, staging) = choice
             self._step = self._go(mission, base, staging)
@@ -286,9 +301,9 @@ class Manipulation:
         """The nearest object not given up that has a clear base pose: (index, base pose)."""
         s = tools.settings
         table = self.tables[self.source]
-        if s.max_objects is not None and self.placed >= s.max_objects:
+        if s.max_objects is not None and self.placed + len(self.staged) >= s.max_objects:
             return None
-        left = [i for i, o in enumerate(self.objects) if o is not None and self.attempts.get(i, 0) < s.max_attempts]
+        left = self._left(s)
         passable = passable_floor(r.grid)
         for i in sorted(left, key=lambda i: np.linalg.norm(self.objects[i].center_xyz[:2] - r.pose[:2])):
             obj = self.objects[i]
@@ -299,6 +314,11 @@ class Manipulation:
             self._note(t, f"object {i}: no clear base pose beside the table")
             self._give_up(i)
         return None
+
+    def _left(self, s) -> list[int]:
+        """The objects still to fetch: not placed, not given up, not on the platform."""
+        return [i for i, o in enumerate(self.objects) if o is not None and self.attempts.get(i, 0) < s.max_attempts
+                and i not in self.staged.values()]
 
     def _give_up(self, i):
         self.attempts[i] = 10**6
@@ -357,9 +377,66 @@ class Manipulation:
         self._step = None
         self._note(t, f"object {self._object}: {outcome.message}")
         if outcome.state == "held":
-            return "grasped"
-        self._to_rest(mission)  # from where the miss left the arm
+            return "to_platform" if self._free_slot(tools) is not None else "grasped"
+        if not self.staged:
+            self._to_rest(mission)  # from where the miss left the arm
         return "missed"
+
+    def _free_slot(self, tools):
+        """The slot the object in hand goes into, or None to carry it now: the platform is in
+        use, a slot is free, the object fits one, and another object is left to fetch (within
+        max_objects)."""
+        s = tools.settings
+        obj = self.objects[self._object]
+        if not s.use_platform or obj.height_m > ym.PLATFORM_MAX_OBJECT_HEIGHT_M + 0.01:
+            return None
+        free = [k for k in range(len(ym.PLATFORM_SLOTS_B)) if k not in self.staged]
+        others = [i for i in self._left(s) if i != self._object]
+        room = s.max_objects is None or self.placed + len(self.staged) + 1 < s.max_objects
+        return free[0] if free and others and room else None
+
+    def _platform_request(self, kind, mission, i):
+        obj = self.objects[i]
+        height = min(obj.height_m, ym.PLATFORM_MAX_OBJECT_HEIGHT_M)  # a few mm over: the view's noise
+        return Grasp(mission.grasp(kind, slot=self._slot, object_height_m=height, object_width_m=min(obj.footprint_m)))
+
+    # -- stage ----------------------------------------------------------------------------
+
+    def stage(self, t, r, tools, mission):
+        if self._step is None:
+            self._slot = self._free_slot(tools)
+            self._step = self._platform_request("stage", mission, self._object)
+        outcome = self._grasped(r)
+        if outcome is None:
+            return None
+        self._step = None
+        if outcome.state != "staged":
+            self._note(t, f"object {self._object}: not staged in slot {self._slot} ({outcome.message}): carrying it")
+            return "not_staged"
+        self.staged[self._slot] = self._object
+        self._note(t, f"object {self._object} staged in platform slot {self._slot}")
+        self._object = None
+        return "staged"
+
+    # -- unstage --------------------------------------------------------------------------
+
+    def unstage(self, t, r, tools, mission):
+        if self._step is None:
+            if not self.staged:
+                return "emptied"
+            self._slot = min(self.staged)
+            self._object = self.staged[self._slot]
+            self._step = self._platform_request("unstage", mission, self._object)
+        outcome = self._grasped(r)
+        if outcome is None:
+            return None
+        self._step = None
+        del self.staged[self._slot]
+        self._note(t, f"object {self._object} from platform slot {self._slot}: {outcome.message}")
+        if outcome.state == "held":
+            return "unstaged"
+        self._give_up(self._object)  # not where it was staged: nothing to carry
+        return None
 
     # -- carry ----------------------------------------------------------------------------
 
@@ -405,9 +482,11 @@ class Manipulation:
             self.failure = f"the object was not placed: {outcome.message}"
             self._note(t, self.failure)
             return "unreachable"
-        self._to_rest(mission)
         self.placed += 1
         self._note(t, f"object {self._object} placed ({self.placed} so far)")
         self.objects[self._object] = None
         self._give_up(self._object)
+        if self.staged:
+            return "placed_more"
+        self._to_rest(mission)
         return "placed"

@@ -31,7 +31,8 @@ from youbot_drake.autonomy.mission.steps import CameraCommand
 from youbot_drake.autonomy.mission.transitions import FINAL_PHASES, INITIAL_PHASE, next_phase
 from youbot_drake.autonomy.planning.planner import PlannerGoal, PlannerStatus
 
-MANIPULATION_PHASES = ("find_tables", "inspect_tables", "model_table", "fetch", "pick", "carry", "place")
+MANIPULATION_PHASES = ("find_tables", "inspect_tables", "model_table", "fetch", "pick", "stage", "carry", "place",
+                       "unstage")
 
 
 @dc.dataclass

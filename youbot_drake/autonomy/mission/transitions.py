@@ -15,7 +15,8 @@ class Transition:
 
 
 # The course's seed mission: explore -> navigation finished -> find tables -> find target ->
-# model tables -> grasp/place loop -> done. An exploration run ends at navigation_finished;
+# model tables -> grasp/place loop -> done; the loop stages objects on the platform (pick ->
+# stage -> fetch -> pick ...) and carries them all at once (carry -> place -> unstage -> carry ...). An exploration run ends at navigation_finished;
 # the whole mission goes on from there (mission/manipulate.py has the later phases).
 TRANSITIONS = (
     Transition("localize", "localized", "explore"),
@@ -31,12 +32,19 @@ TRANSITIONS = (
     Transition("model_table", "no_objects", "done"),
     Transition("fetch", "at_object", "pick"),
     Transition("fetch", "nothing_left", "done"),
+    Transition("fetch", "unload", "unstage"),
     Transition("pick", "grasped", "carry"),
+    Transition("pick", "to_platform", "stage"),
     Transition("pick", "missed", "fetch"),
+    Transition("stage", "staged", "fetch"),
+    Transition("stage", "not_staged", "carry"),
     Transition("carry", "at_place", "place"),
     Transition("carry", "unreachable", "failed"),
     Transition("place", "placed", "fetch"),
+    Transition("place", "placed_more", "unstage"),
     Transition("place", "unreachable", "failed"),
+    Transition("unstage", "unstaged", "carry"),
+    Transition("unstage", "emptied", "fetch"),
 )
 INITIAL_PHASE = "localize"
 FINAL_PHASES = ("navigation_finished", "done", "failed")

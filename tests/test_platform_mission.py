@@ -1,0 +1,123 @@
+"""The mission's use of the platform, phase handler by phase handler: the grasp controller's
+answers are given by hand, the requests the handlers make are read back."""
+
+import math
+import types
+
+import numpy as np
+
+from youbot_drake import youbot_model as ym
+from youbot_drake.autonomy.manipulation.grasp_controller import GraspStatus
+from youbot_drake.autonomy.mission.manipulate import Manipulation, ManipulationSettings, Tools
+from youbot_drake.autonomy.mission.state_machine import Mission, Readings
+from youbot_drake.autonomy.perception.objects import ObjectEstimate
+from youbot_drake.autonomy.planning.planner import PlannerStatus
+
+
+def box(x, height_m=0.06):
+    return ObjectEstimate(np.array([x, 0.5, 0.185 + height_m / 2]), height_m, (0.05, 0.05), "box", 0.0, 50)
+
+
+class Scene:
+    """A Manipulation with the source table at the origin and objects on it, a Mission for its
+    requests, and readings whose grasp status the test sets."""
+
+    def __init__(self, objects, **settings):
+        self.mission = Mission(manipulate=True)
+        self.m = self.mission.manipulation
+        self.m.tables = [types.SimpleNamespace(center_xy=np.zeros(2))]
+        self.m.source, self.m.target = 0, 0
+        self.m.objects = list(objects)
+        self.tools = Tools(kinematics=None, settings=ManipulationSettings(**settings))
+        self.grasp = GraspStatus()
+
+    def call(self, phase, t=1.0):
+        r = Readings(np.array([0.0, 0.0, 0.0]), np.eye(3), None, PlannerStatus(0, "idle"), grasp=self.grasp)
+        return getattr(self.m, phase)(t, r, self.tools, self.mission)
+
+    def answer(self, state, message=""):
+        """The grasp controller's outcome of the last request."""
+        self.grasp = GraspStatus(self.mission.grasp_request.id, state, message)
+
+    @property
+    def request(self):
+        return self.mission.grasp_request
+
+
+def pick(scene, i, outcome="held"):
+    scene.m._object = i
+    assert scene.call("pick") is None
+    assert scene.request.kind == "pick"
+    scene.answer(outcome)
+    return scene.call("pick")
+
+
+def test_objects_are_staged_while_others_are_left_then_unstaged_one_by_one_after_each_place():
+    scene = Scene([box(0.0), box(0.1, 0.14), box(0.2)])
+    for i in (0, 1):  # staged, each with another object still to fetch
+        assert pick(scene, i) == "to_platform"
+        assert scene.call("stage") is None
+        request = scene.request
+        assert (request.kind, request.slot) == ("stage", len(scene.m.staged))
+        assert request.object_height_m == scene.m.objects[i].height_m
+        scene.answer("staged")
+        assert scene.call("stage") == "staged"
+    assert scene.m.staged == {0: 0, 1: 1}
+    assert scene.m._left(scene.tools.settings) == [2]  # the staged ones are not fetched again
+    assert pick(scene, 2) == "grasped"  # the last one: carried in hand
+    scene.m._place = (np.array([0.0, 0.3]), 0.0)
+    for expected_slot, then in ((0, "placed_more"), (1, "placed_more"), (None, "placed")):
+        assert scene.call("place") is None
+        scene.answer("placed")
+        assert scene.call("place") == then
+        if expected_slot is None:
+            break
+        assert scene.call("unstage") is None
+        request = scene.request
+        assert (request.kind, request.slot, request.object_width_m) == ("unstage", expected_slot, 0.05)
+        scene.answer("held")
+        assert scene.call("unstage") == "unstaged"
+        assert scene.m._object == expected_slot  # slot k held object k here
+    assert scene.m.placed == 3 and scene.m.staged == {}
+    assert scene.request.kind == "rest"  # only once the platform is empty
+
+
+def test_with_nothing_left_to_fetch_the_platform_is_unloaded():
+    scene = Scene([box(0.0), box(0.1)])
+    assert pick(scene, 0) == "to_platform"
+    scene.call("stage")
+    scene.answer("staged")
+    scene.call("stage")
+    # The other one cannot be had after all (fetch chooses on the map: here, by hand): with
+    # none left and an object on the platform, fetch unloads it.
+    scene.m._give_up(1)
+    scene.m._choose_object = lambda t, r, tools: None
+    assert scene.call("fetch") == "unload"
+    assert scene.call("unstage") is None and scene.request.kind == "unstage"
+    scene.answer("missed")  # not where it was staged: given up, nothing left to unstage
+    assert scene.call("unstage") is None
+    assert scene.m.staged == {}
+    assert scene.call("unstage") == "emptied"
+
+
+def test_without_the_platform_or_with_a_full_one_the_object_in_hand_is_carried():
+    scene = Scene([box(0.0), box(0.1)], use_platform=False)
+    assert pick(scene, 0) == "grasped"
+    scene = Scene([box(0.1 * k) for k in range(5)])
+    scene.m.staged = {k: k for k in range(len(ym.PLATFORM_SLOTS_B))}
+    assert pick(scene, 3) == "grasped"  # all three slots taken: a trip carries four
+    scene = Scene([box(0.0), box(0.1)], max_objects=1)
+    assert pick(scene, 0) == "grasped"  # the one object asked for
+
+
+def test_a_stage_that_fails_carries_the_object_and_a_missed_pick_with_objects_staged_does_not_rest():
+    scene = Scene([box(0.0), box(0.1), box(0.2)])
+    assert pick(scene, 0) == "to_platform"
+    scene.call("stage")
+    scene.answer("failed", "no arm motion")
+    assert scene.call("stage") == "not_staged"
+    assert scene.m.staged == {} and scene.m._object == 0
+    scene.m.staged = {0: 2}
+    assert pick(scene, 1, "missed") == "missed"
+    assert scene.request.kind == "pick"  # no rest request: the rest pose's gripper is under the middle slot
+    assert math.isfinite(scene.request.object_width_m)
