@@ -7,7 +7,7 @@ is `plan_place` into the slot's pocket, an unstage `plan_pick` out of it, each m
 base at the origin of the plans' world (so that world = base frame raised by
 ym.BASE_HEIGHT_M) and the approach along the slot's J0 bearing, with the straight moves
 shortened (`PlatformMoves`: the pocket's rim is only 0.01 m high). Their joint-space moves go
-through the tuck, 0.25 m out from the J0 axis: the pockets are 0.38 m out, so the arm turns
+through the tuck, 0.25 m out from the J0 axis: the pockets are 0.34-0.39 m out, so the arm turns
 about J0 clear of the objects staged in the other slots; `check_slots_clear` checks that
 every motion keeps the gripper and the object in hand out of the other pockets.
 
