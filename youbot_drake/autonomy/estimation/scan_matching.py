@@ -167,6 +167,20 @@ class LikelihoodField:
         density += np.float32(s.floor_density)
         return np.log(density, out=density)
 
+    def surface(self, xy) -> tuple[np.ndarray, np.ndarray]:
+        """For points xy (..., 2) m: the nearest occupied cell's mean hit point (..., 2) (FAR_M
+        where an endpoint there is unexplained: see the module) and the direction of the wall
+        face through it (..., 2), a unit vector, or (0, 0) where no straight face passes (a
+        corner, a lone cell). Points off the grid are unexplained. For point-to-line refinement."""
+        xy = np.asarray(xy, dtype=float)
+        n_rows, n_cols = self.shape
+        col = np.clip(np.floor((xy[..., 0] - self.lower_left_xy[0]) / self.resolution_m), -1, n_cols)
+        row = np.clip(np.floor((xy[..., 1] - self.lower_left_xy[1]) / self.resolution_m), -1, n_rows)
+        index = (row.astype(np.intp) + 1) * (n_cols + 2) + (col.astype(np.intp) + 1)
+        points = np.stack([self._surface_x[index], self._surface_y[index]], axis=-1).astype(float)
+        tangents = np.stack([self._tangent_x[index], self._tangent_y[index]], axis=-1).astype(float)
+        return points, tangents
+
     def lookup(self, xy, interpolation: str = "bilinear") -> np.ndarray:
         """The log-likelihood of endpoints at points xy (..., 2) m; shape (...), float32.
 
