@@ -182,10 +182,14 @@ def run_sim(args) -> dict:
 
 def _check_for_mission(args, scenario, localization: str) -> None:
     """The mission's own needs (a closed house its map holds, beacons that localise)."""
+    from youbot_drake.autonomy.diagram import START_FRAME_MODES
+    from youbot_drake.autonomy.estimation.slam import SLAM_GRID_SIZE_M
     from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings
     from youbot_drake.station.validation import mission_problems
 
-    problems = mission_problems(scenario, GridSettings().size_m, beacons=localization != "gps")
+    # A map centred on the start holds a house half its size wherever the start lies in it.
+    map_size_m = SLAM_GRID_SIZE_M / 2 if localization in START_FRAME_MODES else GridSettings().size_m
+    problems = mission_problems(scenario, map_size_m, beacons=localization in ("beacons", "beacons-5m"))
     for key, expected, got in problems:
         why = f" (--localization {localization})" if key == "house.beacons" else ""
         raise ScenarioError(f"{scenario_path(args.scenario)}: {key}: expected {expected}{why}, got {got!r}")
@@ -234,7 +238,8 @@ def run_explore(args, manipulate: bool = False) -> dict:
                              record=str(record) if record else None, meshcat=meshcat, manipulate=manipulate,
                              initial_grid=initial_grid, interactive=args.meshcat)
     metrics = run_exploration(scenario, out, options)
-    files = ["metrics.json", "map.png", *(["tables.png"] if manipulate else []), "map.pgm", "map.yaml"]
+    files = ["metrics.json", "map.png", *(["tables.png"] if manipulate else []),
+             *(["pose_error.png"] if args.localization == "slam" else []), "map.pgm", "map.yaml"]
     if record is not None:
         if record != out / "replay.html":
             _move_replay(out / "replay.html", record)
@@ -402,7 +407,8 @@ def make_parser() -> argparse.ArgumentParser:
 
     explore = commands.add_parser("explore", help="explore and map the house on its own")
     explore.add_argument("--localization", default="gps",
-                         help="how the robot knows its pose: gps (1.i), beacons (1.ii), beacons-5m (1.iii)")
+                         help="how the robot knows its pose: gps (1.i), beacons (1.ii), beacons-5m (1.iii), "
+                              "slam (1.iv)")
     explore.add_argument("--scenario", default="house_2022",
                          help=f"a scenario name ({', '.join(available_scenarios())}) or a YAML file")
     explore.add_argument("--out", default="out/explore", help="output folder (default out/explore)")
@@ -421,7 +427,7 @@ def make_parser() -> argparse.ArgumentParser:
             command.add_argument("--map", required=True, metavar="DIR",
                                  help="a folder with map.yaml + map.pgm written by `youbot-drake explore`")
         command.add_argument("--localization", default=localization,
-                             help=f"gps (1.i), beacons (1.ii), beacons-5m (1.iii); default {localization}")
+                             help=f"gps (1.i), beacons (1.ii), beacons-5m (1.iii), slam (1.iv); default {localization}")
         command.add_argument("--scenario", default="house_2022",
                              help=f"a scenario name ({', '.join(available_scenarios())}) or a YAML file")
         command.add_argument("--out", default=f"out/{name}", help=f"output folder (default out/{name})")

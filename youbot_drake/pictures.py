@@ -66,22 +66,31 @@ def save_house_plan(scenario: Scenario, path) -> None:
     plt.close(fig)
 
 
-def draw_grid(grid, ax) -> None:
-    """An occupancy grid as a picture: free white, occupied black, unknown grey."""
+def draw_grid(grid, ax, map_frame=None) -> None:
+    """An occupancy grid as a picture: free white, occupied black, unknown grey; with
+    map_frame (the grid's frame's pose in the world, x, y, yaw), placed through it."""
     image = np.full(grid.shape, 0.75)
     image[grid.free()] = 1.0
     image[grid.occupied()] = 0.0
     x0, y0 = grid.lower_left_xy
     size = grid.settings.size_m
-    ax.imshow(image, origin="lower", cmap="gray", vmin=0, vmax=1, extent=(x0, x0 + size, y0, y0 + size),
-              interpolation="nearest")
+    shown = ax.imshow(image, origin="lower", cmap="gray", vmin=0, vmax=1, extent=(x0, x0 + size, y0, y0 + size),
+                      interpolation="nearest")
+    if map_frame is not None:
+        shown.set_transform(Affine2D().rotate(map_frame[2]).translate(map_frame[0], map_frame[1]) + ax.transData)
 
 
-def save_map_picture(grid, scenario: Scenario, true_path, estimated_path, path, title: str = "") -> None:
+def save_map_picture(grid, scenario: Scenario, true_path, estimated_path, path, title: str = "",
+                     map_frame=None) -> None:
     """The robot's map with the path it drove (true, and as it estimated it) and, faintly, the
-    true walls: what the course drew to show a milestone."""
+    true walls: what the course drew to show a milestone. With map_frame (SLAM: the robot's
+    start pose in the world) the map is drawn through it, the house in view."""
     fig, ax = plt.subplots(figsize=(7, 7), dpi=120)
-    draw_grid(grid, ax)
+    draw_grid(grid, ax, map_frame)
+    if map_frame is not None:
+        half = scenario.house.size_m / 2 + 0.5
+        ax.set_xlim(-half, half)
+        ax.set_ylim(-half, half)
     for w in scenario.house.walls:
         rect = patches.Rectangle((-w.length_m / 2, -w.thickness_m / 2), w.length_m, w.thickness_m,
                                  fill=False, edgecolor="#1971c2", linewidth=0.4, alpha=0.6)
@@ -96,6 +105,22 @@ def save_map_picture(grid, scenario: Scenario, true_path, estimated_path, path, 
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(title or scenario.name, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def save_pose_error_picture(times_s, position_errors_m, yaw_errors_rad, path, title: str = "") -> None:
+    """The estimate's position error (cm) and yaw error (deg) against the simulated time."""
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 4), dpi=120, sharex=True)
+    top.plot(times_s, np.asarray(position_errors_m) * 100, color="#1971c2", linewidth=0.8)
+    top.set_ylabel("position error (cm)")
+    bottom.plot(times_s, np.degrees(yaw_errors_rad), color="#e8590c", linewidth=0.8)
+    bottom.set_ylabel("yaw error (deg)")
+    bottom.set_xlabel("simulated time (s)")
+    for ax in (top, bottom):
+        ax.grid(alpha=0.3)
+    top.set_title(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

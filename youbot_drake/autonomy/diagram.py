@@ -10,12 +10,14 @@ commands. Its input ports are named exactly like the station's sensor outputs th
 `check_wiring` refuses any input the milestone does not allow (ground truth never is).
 """
 
+import dataclasses as dc
 import math
 
 from pydrake.systems.framework import DiagramBuilder
 
 from youbot_drake.autonomy.estimation.beacons import BeaconPoseEstimator, ScanMatchingSettings
 from youbot_drake.autonomy.estimation.gps import GpsPoseEstimator
+from youbot_drake.autonomy.estimation.slam import SlamPoseEstimator, slam_grid_settings
 from youbot_drake.autonomy.manipulation.grasp_controller import GraspController, GraspSettings
 from youbot_drake.autonomy.manipulation.kinematics import YoubotKinematics
 from youbot_drake.autonomy.mapping.mapper import Mapper, MapperSettings
@@ -34,12 +36,16 @@ ALLOWED_SENSORS = {
     "1.i": {*LIDAR, "gps.position", "compass.yaw", *ODOMETRY, *ENCODERS},
     "1.ii": {*LIDAR, *BEACONS, "compass.yaw", *ODOMETRY, *ENCODERS},
     "1.iii": {*LIDAR, *BEACONS, "compass.yaw", *ODOMETRY, *ENCODERS},
+    "1.iv": {*LIDAR, *ODOMETRY, *ENCODERS},  # SLAM: neither position nor orientation
 }
 # Manipulation (2.i, 2.ii) adds the RGB-D camera to the navigation milestone's sensors.
 MANIPULATION_SENSORS = set(CAMERA)
-LOCALIZATION_MILESTONE = {"gps": "1.i", "beacons": "1.ii", "beacons-5m": "1.iii"}
-# How far a beacon is heard in each mode (m): the milestone's rule, for the world and the robot.
-BEACON_RANGE_M = {"gps": math.inf, "beacons": math.inf, "beacons-5m": 5.0}
+LOCALIZATION_MILESTONE = {"gps": "1.i", "beacons": "1.ii", "beacons-5m": "1.iii", "slam": "1.iv"}
+# How far a beacon is heard in each mode (m): the milestone's rule, for the world and the robot
+# (in 1.iv the robot reads no beacon: the station's, unread, keep their default).
+BEACON_RANGE_M = {"gps": math.inf, "beacons": math.inf, "beacons-5m": 5.0, "slam": math.inf}
+# Modes whose map frame is the robot's start pose, not the house's (the grid is centred there).
+START_FRAME_MODES = {"slam"}
 
 
 class WiringError(RuntimeError):
@@ -48,12 +54,14 @@ class WiringError(RuntimeError):
 
 def make_estimator(localization: str, period_s: float, seed: int = 0, num_beacons: int = 3,
                    scan_matching: bool | None = None):
-    """GPS pass-through (1.i), or the particle filter on beacons, compass and odometry (1.ii,
-    1.iii). `scan_matching` (default: on for 1.iii): where no beacon is heard, the lidar
-    against the estimator's own map weighs the particles too (estimation/beacons.py has what
-    was measured)."""
+    """GPS pass-through (1.i), the particle filter on beacons, compass and odometry (1.ii,
+    1.iii), or SLAM on the lidar and odometry (1.iv, estimation/slam.py). `scan_matching`
+    (default: on for 1.iii): where no beacon is heard, the lidar against the estimator's own
+    map weighs the particles too (estimation/beacons.py has what was measured)."""
     if localization == "gps":
         return GpsPoseEstimator(period_s)
+    if localization == "slam":
+        return SlamPoseEstimator(period_s)
     if scan_matching is None:
         scan_matching = localization == "beacons-5m"
     scan_matching = ScanMatchingSettings() if scan_matching else None
@@ -75,7 +83,15 @@ def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = M
     builder = DiagramBuilder()
     estimator = builder.AddNamedSystem("estimator", make_estimator(localization, period_s, seed, num_beacons,
                                                                    scan_matching))
-    mapping = builder.AddNamedSystem("mapper", Mapper(period_s, center_xy, mapper, initial_grid=initial_grid))
+    slam = estimator.HasOutputPort("keyframes")
+    if localization in START_FRAME_MODES:
+        # The map frame is the start pose: the grid is centred there, wide enough for the house
+        # wherever the robot starts in it.
+        center_xy = (0.0, 0.0)
+        if mapper.grid.size_m < slam_grid_settings().size_m:
+            mapper = dc.replace(mapper, grid=dc.replace(mapper.grid, size_m=slam_grid_settings().size_m))
+    mapping = builder.AddNamedSystem("mapper", Mapper(period_s, center_xy, mapper, initial_grid=initial_grid,
+                                                      keyframes=slam))
     tools = None
     if manipulation:
         settings = manipulation if isinstance(manipulation, ManipulationSettings) else ManipulationSettings()
@@ -97,6 +113,8 @@ def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = M
     builder.Connect(mapping.GetOutputPort("grid"), planning.GetInputPort("grid"))
     builder.Connect(mission.GetOutputPort("goal"), planning.GetInputPort("goal"))
     builder.Connect(planning.GetOutputPort("status"), mission.GetInputPort("status"))
+    if slam:  # after a loop closure the mapper redraws its grid from the corrected keyframes
+        builder.Connect(estimator.GetOutputPort("keyframes"), mapping.GetInputPort("keyframes"))
     if estimator.HasInputPort("grid"):  # scan matching: the mapper's grid gives the estimator's map its frame
         builder.Connect(mapping.GetOutputPort("grid"), estimator.GetInputPort("grid"))
     export_sensor_inputs(builder, stages)

@@ -11,6 +11,7 @@ import dataclasses as dc
 import numpy as np
 from scipy import ndimage
 
+from youbot_drake.planar import to_local, to_world
 from youbot_drake.station.scenario import Scenario
 from youbot_drake.youbot_model import CHASSIS_RADIUS_M
 
@@ -42,10 +43,18 @@ def cell_centres(center_xy, size_m: float, resolution_m: float):
 
 
 def true_map(scenario: Scenario, center_xy=(0.0, 0.0), size_m: float = 16.0, resolution_m: float = 0.05,
-             robot_radius_m: float = ROBOT_RADIUS_M) -> TrueMap:
+             robot_radius_m: float = ROBOT_RADIUS_M, frame=None) -> TrueMap:
     """The true map; its reachable floor is what a disc of robot_radius_m sweeps from the start
-    (a room behind a gap narrower than the robot is not reachable, though cells connect)."""
+    (a room behind a gap narrower than the robot is not reachable, though cells connect).
+    `frame`: the pose (x, y, yaw) in the world of the frame the grid is laid out in (SLAM's map
+    frame is the robot's start pose); default the world's. The cells are then the robot's map's
+    own, and scoring needs no resampling of the robot's map."""
     (x, y), lower_left = cell_centres(center_xy, size_m, resolution_m)
+    start = np.asarray(scenario.robot_start.xy_m, dtype=float)
+    if frame is not None:
+        world = to_world(frame, np.stack([x, y], axis=-1))
+        x, y = world[..., 0], world[..., 1]
+        start = to_local(frame, start)
     occupied = np.zeros(x.shape, dtype=bool)
     for thing in [*scenario.house.walls, *scenario.house.tables]:
         if thing.height_m >= SCAN_PLANE_HEIGHT_M:
@@ -53,7 +62,6 @@ def true_map(scenario: Scenario, center_xy=(0.0, 0.0), size_m: float = 16.0, res
     half = scenario.house.size_m / 2
     inside = (np.abs(x) < half) & (np.abs(y) < half)
     floor = ~occupied & inside
-    start = scenario.robot_start.xy_m
     r = int(np.floor((start[1] - lower_left[1]) / resolution_m))
     c = int(np.floor((start[0] - lower_left[0]) / resolution_m))
     if not (0 <= r < x.shape[0] and 0 <= c < x.shape[1]):

@@ -25,11 +25,13 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
 from youbot_drake import youbot_model as ym
-from youbot_drake.autonomy.diagram import BEACON_RANGE_M, LOCALIZATION_MILESTONE, connect_autonomy, make_autonomy
+from youbot_drake.autonomy.diagram import (BEACON_RANGE_M, LOCALIZATION_MILESTONE, START_FRAME_MODES, connect_autonomy,
+                                           make_autonomy)
+from youbot_drake.autonomy.estimation.slam import SLAM_GRID_SIZE_M
 from youbot_drake.evaluation.objects import manipulation_score, object_outcomes
 from youbot_drake.evaluation.true_map import map_quality, true_map
 from youbot_drake.outputs import staged_folder, write_metrics
-from youbot_drake.planar import wrap_angle
+from youbot_drake.planar import compose, wrap_angle
 from youbot_drake.station.scenario import Scenario
 from youbot_drake.station.simulation import StationSimulation
 from youbot_drake.station.station import make_station
@@ -91,9 +93,20 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
     milestone = LOCALIZATION_MILESTONE[options.localization]
     scenario.seed = options.seed
     scenario.sensors.beacons.max_range_m = BEACON_RANGE_M[options.localization]
+    # The robot's map frame in the world: the house's (the world's own) or, in SLAM, the
+    # robot's start pose, which the evaluator knows and the robot never reads. The truth is
+    # laid out in that frame, cell for cell with the robot's map, and the estimates are taken
+    # through it into the world.
+    map_frame = None
+    if options.localization in START_FRAME_MODES:
+        map_frame = np.array([*scenario.robot_start.xy_m, math.radians(scenario.robot_start.yaw_deg)])
     start = options.initial_grid
-    truth = true_map(scenario) if start is None else true_map(scenario, start.center_xy, start.settings.size_m,
-                                                             start.resolution_m)
+    if start is not None:
+        truth = true_map(scenario, start.center_xy, start.settings.size_m, start.resolution_m, frame=map_frame)
+    elif map_frame is not None:
+        truth = true_map(scenario, (0.0, 0.0), SLAM_GRID_SIZE_M, frame=map_frame)
+    else:
+        truth = true_map(scenario)
     builder = DiagramBuilder()
     # A whole mission's replay at 20 frames a second would weigh about 50 MB: 10 are plenty.
     station = builder.AddSystem(make_station(scenario, options.meshcat,
@@ -176,6 +189,8 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
     g = grid()
     true_path = true_log.FindLog(sim.context).data()
     estimated = estimate_log.FindLog(sim.context).data()
+    if map_frame is not None:  # from the map frame into the world
+        estimated = np.array([compose(map_frame, p) for p in estimated.T]).reshape(-1, 3).T
     # Both logs sample at the start of each control period, the estimator 1 ms after it
     # (ticks.py): the estimate logged at period k + 1 is of the pose logged at period k.
     truth_then = true_path[:, :-1]
@@ -216,9 +231,16 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
         "blacklisted_goals": len(explorer.blacklist) if explorer is not None else 0,
         "phases": [[float(t), p] for t, p in mission.history],
     }
+    estimator = autonomy.GetSubsystemByName("estimator")
+    if hasattr(estimator, "slam"):
+        slam = estimator.slam(estimator.GetMyContextFromRoot(sim.context))
+        metrics |= {"loop_closures": slam.loop_closures, "graph_optimizations": slam.optimizations,
+                    "keyframes": len(slam.keyframes), "tracking_searches": slam.searches}
     if options.manipulate:
         metrics |= _manipulation_metrics(mission, sim, scenario, objects_start)
-    _write_outputs(out, metrics, g, truth, scenario, true_path, estimated, replay, mission.manipulation)
+    pose_errors = (np.arange(errors.size) * period, errors, yaw_errors) if map_frame is not None else None
+    _write_outputs(out, metrics, g, truth, scenario, true_path, estimated, replay, mission.manipulation,
+                   map_frame, pose_errors)
     return metrics
 
 
@@ -251,16 +273,24 @@ def _p95(values) -> float:
     return float(np.percentile(values, 95)) if values.size else math.nan
 
 
-def _write_outputs(out: Path, metrics, grid, truth, scenario, true_path, estimated, replay, manipulation=None) -> None:
+def _write_outputs(out: Path, metrics, grid, truth, scenario, true_path, estimated, replay, manipulation=None,
+                   map_frame=None, pose_errors=None) -> None:
     """Writes the outputs into a scratch folder beside `out`, then moves them in (outputs.py):
-    a failure (OutputError for a full disk, say) or a signal leaves nothing half-written."""
-    from youbot_drake.pictures import save_map_picture, save_tables_picture
+    a failure (OutputError for a full disk, say) or a signal leaves nothing half-written.
+    With `map_frame` (the map's frame in the world) the map is drawn through it against the true
+    walls; `pose_errors` (times, position errors, yaw errors) draws pose_error.png."""
+    from youbot_drake.pictures import save_map_picture, save_pose_error_picture, save_tables_picture
 
     with staged_folder(out) as scratch:
         write_metrics(scratch / "metrics.json", metrics)
         grid.to_ros_map(scratch / "map")
         save_map_picture(grid, scenario, true_path, estimated, scratch / "map.png",
-                         title=f"{scenario.name}, {metrics['localization']}: coverage {metrics['coverage']:.3f}")
+                         title=f"{scenario.name}, {metrics['localization']}: coverage {metrics['coverage']:.3f}",
+                         map_frame=map_frame)
+        if pose_errors is not None:
+            save_pose_error_picture(*pose_errors, scratch / "pose_error.png",
+                                    title=f"{scenario.name}, {metrics['localization']}: pose error "
+                                          f"(RMSE {metrics['pose_rmse_m'] * 100:.1f} cm, {metrics['yaw_rmse_deg']:.2f} deg)")
         if manipulation is not None:
             save_tables_picture(grid, manipulation, scratch / "tables.png",
                                 title=f"{scenario.name}: tables found and objects seen")

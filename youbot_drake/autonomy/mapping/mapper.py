@@ -33,10 +33,13 @@ class Mapper(LeafSystem):
     """Inputs `pose` [x, y, yaw], `covariance` [9] and the lidar's `hokuyo.ranges`,
     `hokuyo.angles`, `hokuyo.hit`. Output `grid` (an OccupancyGrid, centred at `center_xy`),
     updated every control period while the estimate is sharp enough. `initial_grid` (say, a
-    map saved by an earlier run) is the map it starts from, instead of an unknown one."""
+    map saved by an earlier run) is the map it starts from, instead of an unknown one.
+    With `keyframes` (SLAM, 1.iv), an input `keyframes` (estimation.slam.KeyframeMap): when its
+    version changes (the keyframes' poses were corrected), the grid is drawn afresh from the
+    keyframes' scans at their poses before the period's scan."""
 
     def __init__(self, period_s: float, center_xy=(0.0, 0.0), settings: MapperSettings = MapperSettings(),
-                 num_rays: int = 512, initial_grid: OccupancyGrid | None = None):
+                 num_rays: int = 512, initial_grid: OccupancyGrid | None = None, keyframes: bool = False):
         super().__init__()
         self._settings = settings
         self._pose = self.DeclareVectorInputPort("pose", 3)
@@ -46,6 +49,10 @@ class Mapper(LeafSystem):
         self._hit = self.DeclareVectorInputPort("hokuyo.hit", num_rays)
         start = initial_grid if initial_grid is not None else OccupancyGrid(settings.grid, center_xy)
         self._grid = self.DeclareAbstractState(AbstractValue.Make(start))
+        self._center_xy = center_xy
+        if keyframes:
+            self._keyframes = self.DeclareAbstractInputPort("keyframes", AbstractValue.Make(object()))
+            self._version = self.DeclareDiscreteState(1)  # the keyframes' version the grid was drawn from
         self._timer = ticks.TickTimer(self)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, ticks.MAPPER_S, self._update)
         # A copy of the state, which is cheap: grids share their cells until one of them writes.
@@ -54,6 +61,8 @@ class Mapper(LeafSystem):
     def _update(self, context, state):
         start = time.perf_counter()
         pose = self._pose.Eval(context)
+        if hasattr(self, "_keyframes"):
+            self._rebuild_if_moved(context, state)
         if (np.all(np.isfinite(pose))
                 and position_std(self._covariance.Eval(context)) <= self._settings.max_position_std_m):
             grid = state.get_mutable_abstract_state(self._grid).get_value()
@@ -62,3 +71,14 @@ class Mapper(LeafSystem):
             grid.clear_disc(pose[:2], self._settings.footprint_radius_m)
         # Every tick, drawn or not, so the run's tick times add up the same tick's stages.
         self._timer.record(state, start)
+
+    def _rebuild_if_moved(self, context, state) -> None:
+        frames = self._keyframes.Eval(context)
+        if frames.version == context.get_discrete_state(self._version).GetAtIndex(0):
+            return
+        grid = OccupancyGrid(self._settings.grid, self._center_xy)
+        for frame in frames.keyframes:
+            grid.update_scan(sensor_pose(frame.pose), frames.angles, frame.ranges, frame.hit, self._settings.max_range_m)
+            grid.clear_disc(frame.pose[:2], self._settings.footprint_radius_m)
+        state.get_mutable_abstract_state(self._grid).set_value(grid)
+        state.get_mutable_discrete_state(self._version).SetAtIndex(0, frames.version)
