@@ -65,6 +65,9 @@ def slam_grid_settings(track_hits: bool = False) -> GridSettings:
 class SlamSettings:
     field: LikelihoodFieldSettings = dc.field(default_factory=lambda: LikelihoodFieldSettings(sigma_m=0.03))
     max_rays: int = 96
+    # Tracking matches against the map's part this wide around the robot, cut at each keyframe:
+    # the lidar's reach each way, and a margin for the driving until the next.
+    field_window_m: float = 12.0
     range_max_m: float = 5.0  # the lidar's (docs/robot.md)
     # Tracking: a few Gauss-Newton steps from the odometry's prediction, which is its prior
     # (3 % wheel slip: a millimetre or two a period).
@@ -206,7 +209,9 @@ class Slam:
         self.published = KeyframeMap(self.version, self.angles, self.keyframes)
 
     def _rebuild_field(self) -> None:
-        self.field = LikelihoodField(self.grid, self.settings.field)
+        """The likelihood field of the SLAM map's part around the robot (field_window_m)."""
+        self.field = LikelihoodField(self.grid.window(self.pose[:2], self.settings.field_window_m),
+                                     self.settings.field)
         self._pooled = None
 
     # --- loop closures ---

@@ -170,39 +170,41 @@ def refine(field: LikelihoodField, pose, endpoints, settings: MatchSettings,
     inliers = 0.0
     if k == 0:
         return pose, information, inliers
+    scale = (settings.effective_rays / k) / settings.residual_std_m**2
+    damping = 1e-9 * np.eye(3)
     for iteration in range(settings.refine_iterations + 1):
-        world = pose[:2] + rotate(endpoints, pose[2])
+        c, s_ = math.cos(pose[2]), math.sin(pose[2])
+        rotated = endpoints @ np.array([[c, s_], [-s_, c]])
+        world = pose[:2] + rotated
         points, tangents = field.surface(world)
         d = world - points
         explained = points[:, 0] < FAR_M / 2
+        # Each endpoint's distance to its face, along the face's normal; where no straight face
+        # passes (a corner, a lone cell), to the hit point itself, along the line to it.
         normals = np.column_stack([-tangents[:, 1], tangents[:, 0]])
-        straight = np.any(tangents != 0, axis=1)
-        # One row per endpoint on a straight face (its distance across the face), two where none
-        # passes (the distance in x and in y).
-        lever = np.column_stack([-(world[:, 1] - pose[1]), world[:, 0] - pose[0]])  # d world / d yaw
-        rows_n = np.concatenate([normals[straight], np.tile([[1.0, 0.0]], (int((~straight).sum()), 1)),
-                                 np.tile([[0.0, 1.0]], (int((~straight).sum()), 1))])
-        which = np.concatenate([np.flatnonzero(straight), np.flatnonzero(~straight), np.flatnonzero(~straight)])
-        residual = np.einsum("ij,ij->i", rows_n, d[which])
-        usable = explained[which] & (np.abs(residual) < settings.max_residual_m)
-        jac = np.column_stack([rows_n, np.einsum("ij,ij->i", rows_n, lever[which])])
+        straight = (tangents[:, 0] != 0) | (tangents[:, 1] != 0)
+        length = np.hypot(d[:, 0], d[:, 1])
+        normals[~straight] = d[~straight] / np.maximum(length[~straight, None], 1e-9)
+        residual = np.einsum("ij,ij->i", normals, d)
         abs_r = np.abs(residual)
+        usable = explained & (abs_r < settings.max_residual_m)
+        inliers = float(np.mean(explained & (abs_r < 2 * settings.residual_std_m)))
+        # d world / d yaw = (-rotated_y, rotated_x)
+        jac = np.column_stack([normals, normals[:, 1] * rotated[:, 0] - normals[:, 0] * rotated[:, 1]])
         weight = np.where(usable, np.minimum(1.0, settings.huber_m / np.maximum(abs_r, 1e-12)), 0.0)
-        to_face = np.where(straight, np.abs(np.einsum("ij,ij->i", normals, d)), np.hypot(d[:, 0], d[:, 1]))
-        inliers = float(np.mean(explained & (to_face < 2 * settings.residual_std_m)))
-        h = (jac * weight[:, None]).T @ jac
-        information = h * (settings.effective_rays / k) / settings.residual_std_m**2
-        if iteration == settings.refine_iterations or weight.sum() < 3:
+        weighted = jac * weight[:, None]
+        information = (weighted.T @ jac) * scale
+        if iteration == settings.refine_iterations or np.count_nonzero(usable) < 3:
             break
-        # In the units of the information: the scan's normal equations, the prior's beside them.
-        g = (jac * weight[:, None]).T @ residual * (settings.effective_rays / k) / settings.residual_std_m**2
+        # The scan's normal equations with the prior's beside them.
+        g = (weighted.T @ residual) * scale
         offset = pose - guess
         offset[2] = math.remainder(offset[2], 2 * math.pi)
         # A small damping keeps a direction neither sees (a corridor's length) in place.
-        a = information + prior + 1e-6 * np.trace(information) * np.eye(3) + 1e-9 * np.eye(3)
+        a = information + prior + 1e-6 * np.trace(information) * np.eye(3) + damping
         step = -np.linalg.solve(a, g + prior @ offset)
         pose += step
-        if np.all(np.abs(step) < [1e-5, 1e-5, 1e-6]):
+        if abs(step[0]) < 1e-5 and abs(step[1]) < 1e-5 and abs(step[2]) < 1e-6:
             break
     return pose, information, inliers
 

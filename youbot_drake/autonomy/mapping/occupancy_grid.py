@@ -281,6 +281,30 @@ class OccupancyGrid:
         block = self.logodds[lo[0]:hi[0], lo[1]:hi[1]]
         block[inside] = np.clip(block[inside] + s.free_logodds, s.min_logodds, s.max_logodds)
 
+    def window(self, center_xy, size_m: float) -> "OccupancyGrid":
+        """A copy of the square of about size_m around center_xy, on this grid's cells (its
+        corner snapped to one of them), log-odds and hits; cells past this grid's edge unknown.
+        For work that needs only the part near the robot (SLAM's likelihood field)."""
+        res = self.settings.resolution_m
+        n = max(int(round(size_m / res)), 1)
+        r0, c0 = (int(v) for v in self.world_to_cell(np.asarray(center_xy, dtype=float) - n * res / 2))
+        lower_left = (self.lower_left_xy[0] + c0 * res, self.lower_left_xy[1] + r0 * res)
+        out = OccupancyGrid(dc.replace(self.settings, size_m=n * res),
+                            (lower_left[0] + n * res / 2, lower_left[1] + n * res / 2))
+        out.lower_left_xy = lower_left  # exactly on this grid's cell corners
+        n_rows, n_cols = self.shape
+        rows = slice(max(r0, 0), min(r0 + n, n_rows))
+        cols = slice(max(c0, 0), min(c0 + n, n_cols))
+        if rows.start >= rows.stop or cols.start >= cols.stop:
+            return out
+        inner = (slice(rows.start - r0, rows.stop - r0), slice(cols.start - c0, cols.stop - c0))
+        out._logodds[inner] = self._logodds[rows, cols]
+        if self.settings.track_hits:
+            for name in ("_hit_sum_xy", "_hit_count"):
+                mine = getattr(self, name).reshape(n_rows, n_cols, -1)
+                getattr(out, name).reshape(n, n, -1)[inner] = mine[rows, cols]
+        return out
+
     # --- reading the map ---
 
     def occupied(self) -> np.ndarray:
