@@ -53,5 +53,5 @@ def test_a_forbidden_port_is_refused():
 
 
 def test_an_unknown_localization_is_refused():
-    with pytest.raises(ValueError, match="unknown localization 'slam'.*gps"):
-        make_autonomy("slam", 0.05)
+    with pytest.raises(ValueError, match="unknown localization 'telepathy'.*gps"):
+        make_autonomy("telepathy", 0.05)
