@@ -71,9 +71,13 @@ class SlamSettings:
     range_max_m: float = 5.0  # the lidar's (docs/robot.md)
     # Tracking: a few Gauss-Newton steps from the odometry's prediction, which is its prior
     # (3 % wheel slip: a millimetre or two a period).
+    # An endpoint further than max_residual_m from its face is left out: the prediction is a few
+    # millimetres off, so it hit something the map does not hold yet; a wall's far face, say,
+    # whose near face lies 10 cm away (at 0.15 m, such endpoints pulled the pose 10 cm back
+    # within 0.3 s: house_2022 replay, seed 0).
     track: MatchSettings = dc.field(default_factory=lambda: MatchSettings(
         window_xy_m=0.15, window_yaw_rad=math.radians(4.0), refine_iterations=3,
-        prior_xy_std_m=0.02, prior_yaw_std_rad=math.radians(1.0)))
+        prior_xy_std_m=0.02, prior_yaw_std_rad=math.radians(1.0), huber_m=0.01, max_residual_m=0.05))
     # Below this share of explained endpoints the refined pose is not trusted: the search runs.
     track_min_inliers: float = 0.6
     keyframe_distance_m: float = 0.3

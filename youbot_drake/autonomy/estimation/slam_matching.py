@@ -12,7 +12,7 @@ bound, as in Olson's real-time correlative scan matching), then a point-to-line 
    pose of the whole window, as an exhaustive search would find it, at a fraction of the cost.
 2. `refine`: Gauss-Newton on the endpoints' distances to the wall faces of the map (the
    field's `surface`: the nearest occupied cell's mean hit point and the face's direction
-   through it; point-to-point where no straight face passes), with Huber weights, from the
+   through it; endpoints where no straight face passes are left out), with Huber weights, from the
    search's pose. The search is exact to a cell and a yaw step; this brings it below a
    millimetre on exact scans of a well-drawn map (tests/test_slam_matching.py).
 `match` does both and returns a SlamMatch with the information of the refined pose.
@@ -179,16 +179,17 @@ def refine(field: LikelihoodField, pose, endpoints, settings: MatchSettings,
         points, tangents = field.surface(world)
         d = world - points
         explained = points[:, 0] < FAR_M / 2
-        # Each endpoint's distance to its face, along the face's normal; where no straight face
-        # passes (a corner, a lone cell), to the hit point itself, along the line to it.
+        # Each endpoint's distance to its face, along the face's normal. Endpoints where no
+        # straight face passes (a corner, a lone cell, a wall's last mapped cell) are left out: a
+        # point-to-point pull towards the last mapped cell of a wall the robot drives along,
+        # whose continuation is not mapped yet, held the pose back a centimetre a period
+        # (house_2022 replay, seed 0: 60 cm behind in 3 s along a corridor).
         normals = np.column_stack([-tangents[:, 1], tangents[:, 0]])
         straight = (tangents[:, 0] != 0) | (tangents[:, 1] != 0)
-        length = np.hypot(d[:, 0], d[:, 1])
-        normals[~straight] = d[~straight] / np.maximum(length[~straight, None], 1e-9)
         residual = np.einsum("ij,ij->i", normals, d)
         abs_r = np.abs(residual)
-        usable = explained & (abs_r < settings.max_residual_m)
-        inliers = float(np.mean(explained & (abs_r < 2 * settings.residual_std_m)))
+        usable = explained & straight & (abs_r < settings.max_residual_m)
+        inliers = float(np.mean(explained & straight & (abs_r < 2 * settings.residual_std_m)))
         # d world / d yaw = (-rotated_y, rotated_x)
         jac = np.column_stack([normals, normals[:, 1] * rotated[:, 0] - normals[:, 0] * rotated[:, 1]])
         weight = np.where(usable, np.minimum(1.0, settings.huber_m / np.maximum(abs_r, 1e-12)), 0.0)
