@@ -38,9 +38,10 @@ def test_the_matcher_recovers_an_offset_of_10_cm_and_5_degrees(room, true):
     true = np.array(true)
     offset = np.array([0.1 * math.cos(0.7), 0.1 * math.sin(0.7), math.radians(5.0)])
     found = match(room, true + offset, endpoints_at(ROOM, true))
-    assert np.hypot(*(found.pose[:2] - true[:2])) < 0.005
-    assert abs(found.pose[2] - true[2]) < math.radians(0.1)
-    assert found.inlier_fraction > 0.9
+    assert np.hypot(*(found.pose[:2] - true[:2])) < 0.002
+    assert abs(found.pose[2] - true[2]) < math.radians(0.05)
+    # Endpoints on straight faces within 4 cm of theirs (corners, the pillar's edges: not counted).
+    assert found.inlier_fraction > 0.7
     assert found.min_std_ratio > 0.3  # a room with corners holds the pose in every direction
 
 
