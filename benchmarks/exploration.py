@@ -1,4 +1,4 @@
-"""Exploration benchmark (milestone 1.i and, as they come, 1.ii-1.iii): full runs, measured.
+"""Exploration benchmark (milestones 1.i-1.iv): full runs, measured.
 
     python -m benchmarks.exploration [--localization gps] [--seeds 0 1 2] [--scenarios house_2022 house_diagonal]
                                      [--baseline REV]
@@ -33,6 +33,12 @@ TARGETS = {  # (metric, test, target): the navigation issue's, for 1.i with GPS
                    ("pose_rmse_localized_m", lambda v: v <= 0.05, "<= 0.05 (after the localize phase)"),
                    ("collisions", lambda v: v == 0, "0"),
                    ("tick_ms_median", lambda v: v < 5, "< 5")],
+    # The SLAM issue's, for 1.iv (the start is known exactly in the map frame: nothing is excused).
+    "slam": [("finished", lambda v: v is True, "true"), ("coverage", lambda v: v >= 0.99, ">= 0.99"),
+             ("occupied_precision", lambda v: v >= 0.95, ">= 0.95"),
+             ("occupied_recall", lambda v: v >= 0.95, ">= 0.95"),
+             ("pose_rmse_m", lambda v: v <= 0.05, "<= 0.05"), ("yaw_rmse_deg", lambda v: v <= 1.0, "<= 1"),
+             ("collisions", lambda v: v == 0, "0"), ("tick_ms_median", lambda v: v <= 5, "<= 5")],
 }
 # Compared with --baseline: the speed, and what must not change.
 BASELINE_COLUMNS = ["realtime_factor", "wall_time_s", "sim_time_s", "coverage", "occupied_precision",
@@ -40,7 +46,7 @@ BASELINE_COLUMNS = ["realtime_factor", "wall_time_s", "sim_time_s", "coverage", 
 COLUMNS = ["finished", "sim_time_s", "coverage", "coverage_strict", "occupied_precision", "occupied_recall",
            "collisions", "path_length_m", "tick_ms_median", "tick_ms_p95", "realtime_factor", "pose_rmse_m",
            "pose_p95_m", "yaw_rmse_deg", "trilateration_rmse_m", "pose_vs_trilateration", "localized_at_s",
-           "pose_rmse_localized_m", "pose_max_localized_m"]
+           "pose_rmse_localized_m", "pose_max_localized_m", "loop_closures", "graph_optimizations"]
 
 
 def main(argv=None):
@@ -72,6 +78,8 @@ def main(argv=None):
             tri = metrics.get("trilateration_rmse_m", float("nan"))
             metrics["pose_vs_trilateration"] = metrics["pose_rmse_m"] / tri if tri == tri and tri > 0 else float("nan")
             metrics.setdefault("trilateration_rmse_m", float("nan"))
+            for key in ("loop_closures", "graph_optimizations"):  # SLAM's alone
+                metrics.setdefault(key, float("nan"))
             runs.append(metrics)
     report_runs(out, f"exploration_{args.localization}", f"exploration with {args.localization}", runs,
                 TARGETS.get(args.localization, []), COLUMNS)
