@@ -1,5 +1,6 @@
 """Milestone 1.iv's SLAM system (estimation/slam.py), its wiring, and the map window it tracks on."""
 
+import dataclasses as dc
 import math
 
 import numpy as np
@@ -153,3 +154,52 @@ def test_the_other_modes_autonomies_are_refused_in_1_iv():
     for localization in ("gps", "beacons", "beacons-5m"):
         with pytest.raises(WiringError, match="1.iv does not let"):
             check_wiring(make_autonomy(localization, PERIOD), "1.iv")
+
+
+# --- the core's loop closure ---
+
+from youbot_drake.autonomy.estimation.slam import Slam, SlamSettings  # noqa: E402
+from youbot_drake.autonomy.estimation.slam_matching import MatchSettings  # noqa: E402
+
+
+def test_a_loop_closure_pulls_a_drifted_pose_back_and_redraws_the_map():
+    # A first lap tracked as usual draws the room. Then tracking is switched off (no refinement
+    # steps, no search): the pose is the drifting odometry's, and so are the new keyframes,
+    # until a closure matches a scan against the first lap's keyframes.
+    start, true = room_drive(n=720)
+    odometry = drifting_odometry(true, yaw_drift_per_step=math.radians(0.01), scale=1.03)
+    settings = SlamSettings(closure_min_path_m=4.0, closure_radius_m=1.0)
+    slam = Slam(settings)
+    errors, versions = [], []
+    for k, pose in enumerate(true):
+        if k == 300:
+            slam.settings = dc.replace(settings, track=MatchSettings(refine_iterations=0), track_min_inliers=0.0)
+        ranges, hit = cast(ROOM, compose(start, pose))
+        estimate = slam.step(odometry[k], ANGLES, ranges, hit)
+        errors.append(np.hypot(*(estimate[:2] - pose[:2])))
+        versions.append(slam.published.version)
+    errors = np.array(errors)
+    assert errors[:300].max() < 0.01  # tracked
+    assert slam.loop_closures >= 1 and slam.optimizations >= 1
+    first = versions.index(1)
+    assert errors[first - 1] > 0.02  # drifted before the first optimisation ...
+    # ... and each optimisation pulls the pose back (the graph spreads the correction over the
+    # drifted chain, so not all the way).
+    for k in np.flatnonzero(np.diff(versions)) + 1:
+        assert errors[k] < 0.7 * errors[k - 1] or errors[k - 1] < 0.01, (k, errors[k - 1], errors[k])
+    # Odometry alone, from where tracking stopped, drifts further.
+    dead_reckoned = np.array([compose(true[299], relative(odometry[299], o)) for o in odometry[300:]])
+    alone = np.hypot(*(dead_reckoned[:, :2] - true[300:, :2]).T)
+    assert errors[300:].mean() < 0.8 * alone.mean() and errors[-1] < 0.5 * alone[-1]
+    assert slam.published.version == slam.version == slam.optimizations
+    # The map was redrawn from the corrected keyframes.
+    redrawn = OccupancyGrid(slam.grid.settings)
+    for f in slam.keyframes:
+        redrawn.update_scan(sensor_pose_of(f.pose), ANGLES, f.ranges, f.hit, 5.0)
+    np.testing.assert_array_equal(redrawn.occupied(), slam.grid.occupied())
+
+
+def sensor_pose_of(pose):
+    from youbot_drake.autonomy.mapping.mapper import sensor_pose
+
+    return sensor_pose(pose)

@@ -217,10 +217,13 @@ def match(pooled: PooledField, guess, endpoints, settings: MatchSettings = Match
                                                        settings.window_yaw_rad, settings.step_yaw_rad, scale,
                                                        settings.prior_xy_std_m, settings.prior_yaw_std_rad)
     pose, information, inliers = refine(pooled.field, found, endpoints, settings, guess)
-    # The refinement stays in the search's cell: a larger move means it slid off along a
-    # featureless direction, where the search's pose is as good and nearer the guess.
-    if np.any(np.abs(pose[:2] - found[:2]) > pooled.field.resolution_m) or abs(pose[2] - found[2]) > settings.step_yaw_rad:
-        pose = found
+    # The refinement stays within a cell or two of the search's pose (which is exact to a cell and
+    # a yaw step): a larger move means it slid off along a featureless direction, where the
+    # search's pose is as good and nearer the guess.
+    if (np.any(np.abs(pose[:2] - found[:2]) > 2 * pooled.field.resolution_m)
+            or abs(pose[2] - found[2]) > 2 * settings.step_yaw_rad):
+        pose, information, inliers = refine(pooled.field, found, endpoints, dc.replace(settings, refine_iterations=0),
+                                            guess)
     pose[2] = math.remainder(pose[2], 2 * math.pi)
     return SlamMatch(pose=pose, search_pose=found, score=score, information=information, inlier_fraction=inliers,
                      blocks_searched=searched, blocks_total=total)
