@@ -203,3 +203,20 @@ def sensor_pose_of(pose):
     from youbot_drake.autonomy.mapping.mapper import sensor_pose
 
     return sensor_pose(pose)
+
+
+# --- a short exploration, end to end ---
+
+
+def test_a_short_slam_exploration_of_the_small_house_keeps_its_pose_within_5_cm(tmp_path):
+    from youbot_drake.runs.explore import ExploreOptions, run_exploration
+    from youbot_drake.station.scenario import load_scenario
+
+    m = run_exploration(load_scenario("small_house"), tmp_path, ExploreOptions(localization="slam", max_sim_time_s=60,
+                                                                               quiet=True))
+    assert m["milestone"] == "1.iv" and m["finished"]
+    assert m["pose_rmse_m"] < 0.05 and m["pose_p95_m"] < 0.05 and m["yaw_rmse_deg"] < 1.0
+    # Scored through the true start pose: the map lies on the true walls.
+    assert m["coverage"] > 0.95 and m["occupied_precision"] > 0.95 and m["occupied_recall"] > 0.95
+    assert m["collisions"] == 0 and m["keyframes"] > 10
+    assert (tmp_path / "pose_error.png").is_file()
