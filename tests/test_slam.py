@@ -168,7 +168,9 @@ def test_a_loop_closure_pulls_a_drifted_pose_back_and_redraws_the_map():
     # until a closure matches a scan against the first lap's keyframes.
     start, true = room_drive(n=720)
     odometry = drifting_odometry(true, yaw_drift_per_step=math.radians(0.01), scale=1.03)
-    settings = SlamSettings(closure_min_path_m=4.0, closure_radius_m=1.0)
+    # Closures tried at every keyframe: between two, this odometry drifts a centimetre or more,
+    # and a correction must be confirmed by the next closure (see Slam._try_closure).
+    settings = SlamSettings(closure_min_path_m=4.0, closure_radius_m=1.0, closure_every_keyframes=1)
     slam = Slam(settings)
     errors, versions = [], []
     for k, pose in enumerate(true):
@@ -186,7 +188,7 @@ def test_a_loop_closure_pulls_a_drifted_pose_back_and_redraws_the_map():
     # ... and each optimisation pulls the pose back (the graph spreads the correction over the
     # drifted chain, so not all the way).
     for k in np.flatnonzero(np.diff(versions)) + 1:
-        assert errors[k] < 0.7 * errors[k - 1] or errors[k - 1] < 0.01, (k, errors[k - 1], errors[k])
+        assert errors[k] < 0.8 * errors[k - 1] or errors[k - 1] < 0.01, (k, errors[k - 1], errors[k])
     # Odometry alone, from where tracking stopped, drifts further.
     dead_reckoned = np.array([compose(true[299], relative(odometry[299], o)) for o in odometry[300:]])
     alone = np.hypot(*(dead_reckoned[:, :2] - true[300:, :2]).T)

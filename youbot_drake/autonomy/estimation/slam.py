@@ -16,9 +16,9 @@ Every control period (`Slam.step`):
 4. Loop closures: at a keyframe near an old one (closure_radius_m, and at least
    closure_min_path_m of driving since), the scan is matched by the correlative search over a
    wide window against a submap drawn from the old keyframes around it alone. A match that is
-   tight in every direction and explains most endpoints becomes an edge between the two; if
-   it disagrees with the graph by more than optimize_above_m / optimize_above_rad, the graph is
-   optimised, the keyframes move, the current pose moves with the newest, and the SLAM map is
+   tight in every direction, refined, and explaining most endpoints becomes an edge between the
+   two. One that disagrees with the graph by more than optimize_above_m / optimize_above_rad
+   waits for the next closure to confirm it (the same correction); then the graph is optimised, the keyframes move, the current pose moves with the newest, and the SLAM map is
    rebuilt from the corrected keyframes. `keyframes` (a KeyframeMap with a version counter)
    then changes, and the mapper (mapping/mapper.py) rebuilds its grid from it.
 
@@ -97,6 +97,8 @@ class SlamSettings:
     closure_std: tuple[float, float, float] = (0.01, 0.01, math.radians(0.3))
     optimize_above_m: float = 0.01
     optimize_above_rad: float = math.radians(0.2)
+    confirm_m: float = 0.015
+    confirm_rad: float = math.radians(0.3)
     # The published covariance: what tracking holds (m, rad); the mapper and the mission read it.
     published_std: tuple[float, float, float] = (0.02, 0.02, math.radians(0.5))
 
@@ -133,11 +135,12 @@ class Slam:
         self.field: LikelihoodField | None = None
         self._pooled: PooledField | None = None
         self.version = 0
-        self.loop_closures = 0  # accepted closure edges
+        self.loop_closures = 0  # closure edges in the graph
         self.optimizations = 0
         self.searches = 0  # tracking periods that needed the correlative search
         self.angles = None if angles is None else np.asarray(angles, dtype=float)
         self._last_closure_keyframe = -10**9
+        self._pending: tuple[Edge, np.ndarray] | None = None  # a closure waiting for its confirmation
         self.published = KeyframeMap(0, np.zeros(0), ())
 
     # Drake copies abstract state at every unrestricted update: the copy shares what is never
@@ -247,14 +250,27 @@ class Slam:
         border = int(math.ceil(s.closure.window_xy_m / field.resolution_m))
         found = match(PooledField(field, s.closure.pool_cells, border), newest.pose,
                       self._endpoints(newest.ranges, newest.hit), s.closure)
-        if found.inlier_fraction < s.closure_min_inliers or found.min_std_ratio < s.closure_min_std_ratio:
+        # Only a refined match: the search's pose alone is exact to a cell (5 cm), and the
+        # tracking is better than that (house_2022 seed 2: such a closure moved the pose 5 cm off).
+        if (not found.refined or found.inlier_fraction < s.closure_min_inliers
+                or found.min_std_ratio < s.closure_min_std_ratio):
             return False
-        self.loop_closures += 1
         z = relative(self.keyframes[j].pose, found.pose)
-        self.edges = self.edges + (Edge(j, k, z, np.diag(np.array(s.closure_std) ** -2.0), loop=True),)
-        error = relative_pose(newest.pose, found.pose)
+        edge = Edge(j, k, z, np.diag(np.array(s.closure_std) ** -2.0), loop=True)
+        # The correction in the map frame (a drift's displacement stays put there as the robot turns).
+        error = np.array([*(found.pose[:2] - newest.pose[:2]), math.remainder(found.pose[2] - newest.pose[2], 2 * math.pi)])
         if math.hypot(error[0], error[1]) < s.optimize_above_m and abs(error[2]) < s.optimize_above_rad:
+            self.edges, self._pending = self.edges + (edge,), None  # the graph agrees already
+            self.loop_closures += 1
             return False
+        # A closure that would move the graph waits for a second one to say the same (within
+        # confirm_m / confirm_rad or half the correction): tracking is good to a centimetre
+        # or so, and one closure alone moved a pose 5 cm off (house_2022 seed 2).
+        pending, self._pending = self._pending, (edge, error)
+        if pending is None or not _agree(pending[1], error, s):
+            return False
+        self.edges, self._pending = self.edges + (pending[0], edge), None
+        self.loop_closures += 2
         self._optimize()
         return True
 
@@ -273,6 +289,13 @@ class Slam:
 
     def keyframe_poses(self) -> np.ndarray:
         return np.array([f.pose for f in self.keyframes]).reshape(-1, 3)
+
+
+def _agree(first, second, s: SlamSettings) -> bool:
+    """Whether two closures' corrections (x, y, yaw) say the same (see _try_closure)."""
+    d = np.asarray(second) - np.asarray(first)
+    return (math.hypot(d[0], d[1]) < max(s.confirm_m, 0.5 * math.hypot(second[0], second[1]))
+            and abs(math.remainder(d[2], 2 * math.pi)) < max(s.confirm_rad, 0.5 * abs(second[2])))
 
 
 class SlamPoseEstimator(LeafSystem):

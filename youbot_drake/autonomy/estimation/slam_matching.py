@@ -63,6 +63,9 @@ class SlamMatch:
     inlier_fraction: float  # endpoints within 2 residual_std_m of their face, after refinement
     blocks_searched: int  # low-resolution blocks the search opened (of blocks_total)
     blocks_total: int
+    # False when the refinement slid off the search's pose (see match): the pose is then the
+    # search's, exact only to a cell and a yaw step.
+    refined: bool = True
 
     @property
     def min_std_ratio(self) -> float:
@@ -220,10 +223,11 @@ def match(pooled: PooledField, guess, endpoints, settings: MatchSettings = Match
     # The refinement stays within a cell or two of the search's pose (which is exact to a cell and
     # a yaw step): a larger move means it slid off along a featureless direction, where the
     # search's pose is as good and nearer the guess.
-    if (np.any(np.abs(pose[:2] - found[:2]) > 2 * pooled.field.resolution_m)
-            or abs(pose[2] - found[2]) > 2 * settings.step_yaw_rad):
+    refined = not (np.any(np.abs(pose[:2] - found[:2]) > 2 * pooled.field.resolution_m)
+                   or abs(pose[2] - found[2]) > 2 * settings.step_yaw_rad)
+    if not refined:
         pose, information, inliers = refine(pooled.field, found, endpoints, dc.replace(settings, refine_iterations=0),
                                             guess)
     pose[2] = math.remainder(pose[2], 2 * math.pi)
     return SlamMatch(pose=pose, search_pose=found, score=score, information=information, inlier_fraction=inliers,
-                     blocks_searched=searched, blocks_total=total)
+                     blocks_searched=searched, blocks_total=total, refined=refined)
