@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from tests.test_scan_matching import ANGLES, CORRIDOR, CORRIDOR_TOUR, ROOM, ROOM_TOUR, cast
-from youbot_drake.autonomy.estimation.scan_matching import LikelihoodField, LikelihoodFieldSettings, scan_endpoints_base, scan_rays
+from youbot_drake.autonomy.estimation.scan_matching import (
+    LikelihoodField, LikelihoodFieldSettings, scan_endpoints_base, scan_rays)
 from youbot_drake.autonomy.estimation.slam_matching import MatchSettings, PooledField, correlative_search, match
 from youbot_drake.autonomy.mapping.mapper import sensor_pose
 from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid

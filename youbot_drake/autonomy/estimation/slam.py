@@ -18,13 +18,18 @@ Every control period (`Slam.step`):
    wide window against a submap drawn from the old keyframes around it alone. A match that is
    tight in every direction, refined, and explaining most endpoints becomes an edge between the
    two. One that disagrees with the graph by more than optimize_above_m / optimize_above_rad
-   waits for the next closure to confirm it (the same correction); then the graph is optimised, the keyframes move, the current pose moves with the newest, and the SLAM map is
+   waits for the next closure to confirm it (the same correction); then the graph is
+   optimised, the keyframes move, the current pose moves with the newest, and the SLAM map is
    rebuilt from the corrected keyframes. `keyframes` (a KeyframeMap with a version counter)
    then changes, and the mapper (mapping/mapper.py) rebuilds its grid from it.
 
-Costs: tracking is a few Gauss-Newton steps on max_rays endpoints; keyframes and closure
-attempts cost tens of milliseconds each, once a second or less; a rebuild after a closure some
-hundreds (benchmarks/exploration.py --localization slam: tick_ms_median and _p95).
+Tracking against the whole map already holds most loops: on house_2022 the closures found
+agreed with the tracked pose to within a centimetre (benchmarks/slam_replay.py), and the graph
+was optimised at most once a run.
+
+Costs: tracking is a few Gauss-Newton steps on max_rays endpoints (about 0.5-1 ms a period
+in replays on a shared machine); keyframes and closure attempts cost tens of milliseconds
+each, once a second or less; a rebuild after a closure some hundreds.
 """
 
 from __future__ import annotations
@@ -251,21 +256,23 @@ class Slam:
         found = match(PooledField(field, s.closure.pool_cells, border), newest.pose,
                       self._endpoints(newest.ranges, newest.hit), s.closure)
         # Only a refined match: the search's pose alone is exact to a cell (5 cm), and the
-        # tracking is better than that (house_2022 seed 2: such a closure moved the pose 5 cm off).
+        # tracking is better than that.
         if (not found.refined or found.inlier_fraction < s.closure_min_inliers
                 or found.min_std_ratio < s.closure_min_std_ratio):
             return False
         z = relative(self.keyframes[j].pose, found.pose)
         edge = Edge(j, k, z, np.diag(np.array(s.closure_std) ** -2.0), loop=True)
         # The correction in the map frame (a drift's displacement stays put there as the robot turns).
-        error = np.array([*(found.pose[:2] - newest.pose[:2]), math.remainder(found.pose[2] - newest.pose[2], 2 * math.pi)])
+        error = np.array([*(found.pose[:2] - newest.pose[:2]),
+                          math.remainder(found.pose[2] - newest.pose[2], 2 * math.pi)])
         if math.hypot(error[0], error[1]) < s.optimize_above_m and abs(error[2]) < s.optimize_above_rad:
             self.edges, self._pending = self.edges + (edge,), None  # the graph agrees already
             self.loop_closures += 1
             return False
         # A closure that would move the graph waits for a second one to say the same (within
         # confirm_m / confirm_rad or half the correction): tracking is good to a centimetre
-        # or so, and one closure alone moved a pose 5 cm off (house_2022 seed 2).
+        # or so, and one closure alone, before this rule and the one above, moved the pose
+        # 5 cm off (house_2022 seed 2; not re-run since).
         pending, self._pending = self._pending, (edge, error)
         if pending is None or not _agree(pending[1], error, s):
             return False

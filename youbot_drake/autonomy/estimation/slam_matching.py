@@ -114,7 +114,8 @@ def correlative_search(pooled: PooledField, guess, endpoints, window_xy_m: float
     half = max(int(round(window_xy_m / res)), 0)
     if half + pooled.pool + 1 > pooled.border:
         raise ValueError(f"window_xy_m {window_xy_m} m is wider than the pooled field's border")
-    yaws = guess[2] + np.arange(-round(window_yaw_rad / step_yaw_rad), round(window_yaw_rad / step_yaw_rad) + 1) * step_yaw_rad
+    steps = int(round(window_yaw_rad / step_yaw_rad))
+    yaws = guess[2] + np.arange(-steps, steps + 1) * step_yaw_rad
     # Each yaw's endpoint cells at the guess's translation: (yaws, k).
     world = guess[:2] + np.stack([rotate(endpoints, yaw) for yaw in yaws])
     rows, cols = pooled.cells(world)
