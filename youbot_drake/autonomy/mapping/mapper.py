@@ -50,6 +50,7 @@ class Mapper(LeafSystem):
         start = initial_grid if initial_grid is not None else OccupancyGrid(settings.grid, center_xy)
         self._grid = self.DeclareAbstractState(AbstractValue.Make(start))
         self._center_xy = center_xy
+        self._keyframes = None
         if keyframes:
             self._keyframes = self.DeclareAbstractInputPort("keyframes", AbstractValue.Make(object()))
             self._version = self.DeclareDiscreteState(1)  # the keyframes' version the grid was drawn from
@@ -61,7 +62,7 @@ class Mapper(LeafSystem):
     def _update(self, context, state):
         start = time.perf_counter()
         pose = self._pose.Eval(context)
-        if hasattr(self, "_keyframes"):
+        if self._keyframes is not None:
             self._rebuild_if_moved(context, state)
         if (np.all(np.isfinite(pose))
                 and position_std(self._covariance.Eval(context)) <= self._settings.max_position_std_m):
@@ -78,7 +79,8 @@ class Mapper(LeafSystem):
             return
         grid = OccupancyGrid(self._settings.grid, self._center_xy)
         for frame in frames.keyframes:
-            grid.update_scan(sensor_pose(frame.pose), frames.angles, frame.ranges, frame.hit, self._settings.max_range_m)
+            grid.update_scan(sensor_pose(frame.pose), frames.angles, frame.ranges, frame.hit,
+                             self._settings.max_range_m)
             grid.clear_disc(frame.pose[:2], self._settings.footprint_radius_m)
         state.get_mutable_abstract_state(self._grid).set_value(grid)
         state.get_mutable_discrete_state(self._version).SetAtIndex(0, frames.version)
