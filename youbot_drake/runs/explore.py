@@ -31,7 +31,7 @@ from youbot_drake.autonomy.estimation.slam import SLAM_GRID_SIZE_M
 from youbot_drake.evaluation.objects import manipulation_score, object_outcomes
 from youbot_drake.evaluation.true_map import map_quality, true_map
 from youbot_drake.outputs import staged_folder, write_metrics
-from youbot_drake.planar import compose, wrap_angle
+from youbot_drake.planar import compose, to_world, wrap_angle
 from youbot_drake.station.scenario import Scenario
 from youbot_drake.station.simulation import StationSimulation
 from youbot_drake.station.station import make_station
@@ -238,6 +238,8 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
                     "keyframes": len(slam.keyframes), "tracking_searches": slam.searches}
     if options.manipulate:
         metrics |= _manipulation_metrics(mission, sim, scenario, objects_start)
+        if map_frame is not None:  # where the robot found its tables, in the world
+            metrics["tables_found"] = [[float(v) for v in to_world(map_frame, xy)] for xy in metrics["tables_found"]]
     pose_errors = (np.arange(errors.size) * period, errors, yaw_errors) if map_frame is not None else None
     _write_outputs(out, metrics, g, truth, scenario, true_path, estimated, replay, mission.manipulation,
                    map_frame, pose_errors)
