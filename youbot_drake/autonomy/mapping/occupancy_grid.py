@@ -9,8 +9,8 @@ as (x, y) in metres.
 
 A scan update is numpy array work: each ray is sampled every half cell, the samples' cells are
 gathered in one index array and each touched cell is updated once (a boolean scratch array
-removes duplicates faster than np.unique). About 0.75 ms for the course's 512 rays at 5 m on a
-16 m grid (benchmarks/planning_speed.py).
+removes duplicates faster than np.unique). About 0.6 ms for the course's 512 rays at 5 m on a
+16 m grid (scans of a GPS exploration of house_2022; benchmarks/planning_speed.py).
 """
 
 # No `from __future__ import annotations`: yaml_load_typed reads GridSettings' real field types.
@@ -206,6 +206,12 @@ class OccupancyGrid:
         # allocating these arrays afresh costs more than the arithmetic.
         touched = self._touched
         outside = bool(np.any(t_in > 0))  # the sensor is outside the grid
+        # The samples' cells need clipping only where a ray may end at the grid's edge, where
+        # rounding can put a sample on the far side of it; half a cell of margin is far more
+        # than float32's rounding. (The clip is a tenth of the samples' arithmetic.)
+        u_end, v_end = u0 + du * t_end, v0 + dv * t_end
+        edge = not (-0.5 < min(u0, u_end.min()) and max(u0, u_end.max()) < n_cols - 0.5
+                    and -0.5 < min(v0, v_end.min()) and max(v0, v_end.max()) < n_rows - 0.5)
         du32, dv32 = du.astype(np.float32), dv.astype(np.float32)
         t_end32, t_in32 = t_end.astype(np.float32), t_in.astype(np.float32)
         for rays in np.array_split(np.argsort(t_end, kind="stable"), min(RAY_GROUPS, angles.size)):
@@ -218,8 +224,9 @@ class OccupancyGrid:
             np.add(v, np.float32(v0), out=v)
             np.copyto(cu, u, casting="unsafe")
             np.copyto(cv, v, casting="unsafe")
-            np.clip(cu, 0, n_cols - 1, out=cu)  # rounding at the grid's edge
-            np.clip(cv, 0, n_rows - 1, out=cv)
+            if edge:
+                np.clip(cu, 0, n_cols - 1, out=cu)  # rounding at the grid's edge
+                np.clip(cv, 0, n_rows - 1, out=cv)
             np.multiply(cv, n_cols, out=cv)
             np.add(cv, cu, out=cv)
             np.greater_equal(t, t_end32[rays, None], out=beyond)
@@ -232,7 +239,7 @@ class OccupancyGrid:
         hv = v0 + dv[hit] * reach[hit]
         inside = (hu >= 0) & (hu < n_cols) & (hv >= 0) & (hv < n_rows)
         ends = hv[inside].astype(np.intp) * n_cols + hu[inside].astype(np.intp)
-        ended = np.unique(ends)
+        ended = _unique(ends)
         if self.settings.track_hits:
             points = np.column_stack([hu[inside], hv[inside]]) * res + self.lower_left_xy
             np.add.at(self._hit_sum_xy, ends, points)
@@ -240,12 +247,16 @@ class OccupancyGrid:
 
         touched[-1] = False  # the dummy cell
         touched[ended] = False
-        freed = np.flatnonzero(touched)
+        # The touched cells lie in the rows the rays span: search those alone.
+        first = max(int(math.floor(min(v0, v_end.min()))) - 1, 0) * n_cols
+        last = min(int(math.floor(max(v0, v_end.max()))) + 2, n_rows) * n_cols
+        freed = np.flatnonzero(touched[first:last])
+        freed += first
         touched[freed] = False
         s = self.settings
         cells = self._logodds.reshape(-1)
-        cells[freed] = np.clip(cells[freed] + s.free_logodds, s.min_logodds, s.max_logodds)
-        cells[ended] = np.clip(cells[ended] + s.hit_logodds, s.min_logodds, s.max_logodds)
+        cells[freed] = _clamp(cells[freed] + np.float32(s.free_logodds), s.min_logodds, s.max_logodds)
+        cells[ended] = _clamp(cells[ended] + np.float32(s.hit_logodds), s.min_logodds, s.max_logodds)
 
     def _buffers(self, n_rays: int, n_steps: int):
         size = n_rays * n_steps
@@ -270,16 +281,23 @@ class OccupancyGrid:
         For the robot's own footprint: it stands there, so that floor is free, though the lidar
         (0.23 m ahead of the base centre, blind behind) never sees it.
         """
-        lo = np.maximum(self.world_to_cell(np.asarray(center_xy, float) - radius_m), 0)
-        hi = np.minimum(self.world_to_cell(np.asarray(center_xy, float) + radius_m) + 1, self.shape)
-        if np.any(hi <= lo):
+        # world_to_cell and cell_to_world's arithmetic on the block's rows and columns (it runs
+        # every tick: whole (rows, cols, 2) arrays of centres cost more than the update).
+        res = self.settings.resolution_m
+        (x0, y0), (n_rows, n_cols) = self.lower_left_xy, self.shape
+        cx, cy = float(center_xy[0]), float(center_xy[1])
+        row_lo = max(math.floor((cy - radius_m - y0) / res), 0)
+        col_lo = max(math.floor((cx - radius_m - x0) / res), 0)
+        row_hi = min(math.floor((cy + radius_m - y0) / res) + 1, n_rows)
+        col_hi = min(math.floor((cx + radius_m - x0) / res) + 1, n_cols)
+        if row_hi <= row_lo or col_hi <= col_lo:
             return
-        rows, cols = np.mgrid[lo[0]:hi[0], lo[1]:hi[1]]
-        centres = self.cell_to_world(np.stack([rows, cols], axis=-1))
-        inside = np.hypot(centres[..., 0] - center_xy[0], centres[..., 1] - center_xy[1]) <= radius_m
+        xs = x0 + (np.arange(col_lo, col_hi, dtype=float) + 0.5) * res
+        ys = y0 + (np.arange(row_lo, row_hi, dtype=float) + 0.5) * res
+        inside = np.hypot(xs[None, :] - cx, ys[:, None] - cy) <= radius_m
         s = self.settings
-        block = self.logodds[lo[0]:hi[0], lo[1]:hi[1]]
-        block[inside] = np.clip(block[inside] + s.free_logodds, s.min_logodds, s.max_logodds)
+        block = self.logodds[row_lo:row_hi, col_lo:col_hi]
+        block[inside] = _clamp(block[inside] + np.float32(s.free_logodds), s.min_logodds, s.max_logodds)
 
     # --- reading the map ---
 
@@ -310,6 +328,22 @@ class OccupancyGrid:
         from youbot_drake.autonomy.mapping import ros_map
 
         return ros_map.from_ros_map(path_stem, settings)
+
+
+def _unique(values: np.ndarray) -> np.ndarray:
+    """np.unique of a small integer array, without its overhead (a third of the cost for a scan's
+    few hundred ends)."""
+    values = np.sort(values)
+    if values.size > 1:
+        values = values[np.concatenate(([True], values[1:] != values[:-1]))]
+    return values
+
+
+def _clamp(values: np.ndarray, low: float, high: float) -> np.ndarray:
+    """np.clip(values, low, high), in place, for float32 cells (np.clip's dispatch costs more
+    than the work on a scan's few thousand cells)."""
+    np.maximum(values, np.float32(low), out=values)
+    return np.minimum(values, np.float32(high), out=values)
 
 
 def _slab(u0: float, du: np.ndarray, n_cols: int, v0: float, dv: np.ndarray, n_rows: int):
