@@ -90,6 +90,9 @@ class GraspRequest:
             raise ValueError(f"GraspRequest.object_width_m: expected a width between 0 and the gripper's "
                              f"{ym.GRIPPER_OPEN_M} m opening, got {self.object_width_m!r}")
 
+    def __deepcopy__(self, memo):  # frozen, of numbers and tuples: Drake's copies of the state share it
+        return self
+
 
 @dc.dataclass(frozen=True)
 class GraspStatus:
@@ -104,6 +107,9 @@ class GraspStatus:
     request_id: int = 0
     state: str = "idle"
     message: str = ""
+
+    def __deepcopy__(self, memo):  # frozen, of numbers and strings: Drake's copies of the state share it
+        return self
 
 
 @dc.dataclass(frozen=True)
@@ -160,6 +166,11 @@ class Job:
     object_width_m: float = math.nan
     note: str = ""
     grasp_offset_z_m: float | None = None
+
+    # A value: each stage makes a new Job with a new dict of motions (step_job), and the
+    # trajectories are only read, so Drake's copies of the state share it (no trajectory copies).
+    def __deepcopy__(self, memo):
+        return self
 
 
 def start_job(request: GraspRequest, t: float, job: Job, arm_measured, arm_command,

@@ -54,6 +54,9 @@ class PlannerGoal:
         if self.kind == "pose" and self.pose is None:
             raise ValueError("a 'pose' goal needs its pose (x, y, yaw)")
 
+    def __deepcopy__(self, memo):  # frozen, of numbers and tuples: Drake's copies of the state share it
+        return self
+
 
 @dc.dataclass(frozen=True, eq=False)  # holds arrays: compared by identity
 class PlannerStatus:
@@ -65,6 +68,17 @@ class PlannerStatus:
     state: str
     path_xy: np.ndarray | None = None
     target_xy: np.ndarray | None = None
+
+    def __post_init__(self):
+        for name in ("path_xy", "target_xy"):  # read-only copies: the status is a value
+            value = getattr(self, name)
+            if value is not None:
+                value = np.array(value, dtype=float)
+                value.flags.writeable = False
+                object.__setattr__(self, name, value)
+
+    def __deepcopy__(self, memo):  # frozen, its arrays read-only: Drake's copies of the state share it
+        return self
 
 
 @dc.dataclass
@@ -130,11 +144,7 @@ class Navigation:
             path, target = self.explorer.waypoints, self.explorer.goal_xy
         elif self.goto is not None and self.state == "moving":
             path, target = self.goto.waypoints, self.goto.goal[:2]
-        return PlannerStatus(self.goal.id, self.state, _copy(path), _copy(target))
-
-
-def _copy(points):
-    return None if points is None else np.array(points, dtype=float)
+        return PlannerStatus(self.goal.id, self.state, path, target)  # which copies them
 
 
 class Planner(LeafSystem):
