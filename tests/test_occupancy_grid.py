@@ -132,6 +132,49 @@ def test_rays_are_cut_at_the_grid_edge():
     assert away.unknown().all()
 
 
+def _sampled_cells(grid, pose, angles, ranges, hit, max_range):
+    """update_scan's cells written plainly, ray by ray and sample by sample (the same float32
+    samples every half cell): the free cells and the end cells, as sets of (row, col)."""
+    res, (n_rows, n_cols) = grid.resolution_m, grid.shape
+    x, y, yaw = pose
+    u0, v0 = np.float32((x - grid.lower_left_xy[0]) / res), np.float32((y - grid.lower_left_xy[1]) / res)
+    free, ends = set(), set()
+    for angle, r, h in zip(angles, ranges, hit):
+        h = bool(h) and np.isfinite(r) and r <= max_range
+        reach = (r if h else max_range) / res
+        du, dv = math.cos(yaw + angle), math.sin(yaw + angle)
+        for j in range(int(math.ceil(reach / 0.5)) + 1):
+            t = np.float32(j * 0.5)
+            if t >= np.float32(reach):
+                break
+            u, v = np.float32(du) * t + u0, np.float32(dv) * t + v0
+            if 0 <= u < n_cols and 0 <= v < n_rows:
+                free.add((int(v), int(u)))
+        if h:
+            hu, hv = float(u0) + du * reach, float(v0) + dv * reach
+            if 0 <= hu < n_cols and 0 <= hv < n_rows:
+                ends.add((int(hv), int(hu)))
+    return free - ends, ends
+
+
+@pytest.mark.parametrize("pose", [(0.3, -0.2, 0.4), (1.9, 1.7, 0.8), (-1.95, 0.1, 3.0), (-2.6, 0.3, 0.2)])
+def test_a_scan_changes_the_cells_its_rays_sample_once_each(pose):
+    # Inside the grid, rays running off its edge, a sensor on the edge, and one outside it.
+    grid = small_grid(size_m=4.0)
+    rng = np.random.default_rng(7)
+    angles = lidar_angles()
+    ranges = rng.uniform(0.05, 4.0, angles.size)
+    hit = rng.random(angles.size) < 0.7
+    grid.update_scan(pose, angles, ranges, hit, 3.0)
+    free, ends = _sampled_cells(grid, pose, angles, ranges, hit, 3.0)
+    s = grid.settings
+    expected = np.zeros(grid.shape, np.float32)
+    for cells, value in ((free, s.free_logodds), (ends, s.hit_logodds)):
+        if cells:
+            expected[tuple(np.array(sorted(cells)).T)] = value
+    np.testing.assert_array_equal(grid.logodds, expected)
+
+
 def test_clear_disc_frees_the_robot_footprint():
     grid = small_grid()
     grid.clear_disc((0.3, -0.2), 0.35)
