@@ -52,6 +52,8 @@ class ObjectSleep:
         self._radius = np.array([np.linalg.norm(o.size_m) / 2 for o in objects])
         youbot = plant.GetModelInstanceByName(ym.MODEL_NAME)
         self._robot = [plant.get_body(i) for i in plant.GetBodyIndices(youbot)]
+        # The robot's bodies, then the objects, in the body poses' list.
+        self._pose_index = [int(b.index()) for b in self._robot + self._objects]
         self._rest_since = [None] * len(self._objects)
         # What a woken object's geometry gets back: its proximity properties, and the model's
         # collision filters between it and the geometry of other frames (an object's own shape
@@ -99,6 +101,8 @@ class ObjectSleep:
         gap = np.linalg.norm(where[:, None] - where[None], axis=2) - self._radius[:, None] - self._radius[None]
         # Who reaches whom through touching neighbours: square the adjacency until it settles.
         reach = (gap < self._settings.island_gap_m) | np.eye(len(where), dtype=bool)
+        if reach.sum() == len(where):  # no two touch (most tables): each its own island
+            return [np.array([i]) for i in range(len(where))]
         for _ in range(len(where)):
             wider = (reach.astype(np.int32) @ reach.astype(np.int32)) > 0
             if np.array_equal(wider, reach):
@@ -111,8 +115,8 @@ class ObjectSleep:
         plant, s = self._plant, self._settings
         t = plant_context.get_time()
         poses = plant.get_body_poses_output_port().Eval(plant_context)
-        robot = np.array([poses[int(b.index())].translation() for b in self._robot])
-        where = np.array([poses[int(b.index())].translation() for b in self._objects])
+        points = np.array([poses[i].translation() for i in self._pose_index])
+        robot, where = points[:len(self._robot)], points[len(self._robot):]
         locked = np.array(self.asleep(plant_context))
         moving = np.zeros(len(self._objects), dtype=bool)
         for i, body in enumerate(self._objects):
