@@ -126,6 +126,9 @@ class GraspRequest:
             raise ValueError(f"GraspRequest.object_width_m: expected a width between 0 and the gripper's "
                              f"{ym.GRIPPER_OPEN_M} m opening, got {self.object_width_m!r}")
 
+    def __deepcopy__(self, memo):  # frozen, of numbers, tuples and frozen boxes: Drake's copies of the state share it
+        return self
+
     def _check_platform(self):
         if not 0 <= self.slot < len(ym.PLATFORM_SLOTS_B):
             raise ValueError(f"GraspRequest.slot: a {self.kind} needs a platform slot 0..{len(ym.PLATFORM_SLOTS_B) - 1}, "
@@ -152,6 +155,9 @@ class GraspStatus:
     request_id: int = 0
     state: str = "idle"
     message: str = ""
+
+    def __deepcopy__(self, memo):  # frozen, of numbers and strings: Drake's copies of the state share it
+        return self
 
 
 @dc.dataclass(frozen=True)
@@ -218,6 +224,11 @@ class Job:
     grasp_offset_z_m: float | None = None
     grasp_kind: str = "side"
     held_box_G: ObstacleBox | None = None
+
+    # A value: each stage makes a new Job with a new dict of motions (step_job), and the
+    # trajectories are only read, so Drake's copies of the state share it (no trajectory copies).
+    def __deepcopy__(self, memo):
+        return self
 
 
 def start_job(request: GraspRequest, t: float, job: Job, arm_measured, arm_command,
