@@ -25,7 +25,7 @@ from scipy import ndimage
 
 from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
 from youbot_drake.autonomy.planning.frontiers import frontier_mask, frontier_regions
-from youbot_drake.autonomy.planning.grid_planner import ExplorationSettings, choose_frontier, cost_to_go, next_goal
+from youbot_drake.autonomy.planning.grid_planner import ExplorationSettings, choose_goal, cost_to_go, next_goal
 from youbot_drake.autonomy.planning.smoothing import smooth_path
 
 from benchmarks.report import write_report
@@ -105,7 +105,7 @@ def planning_figures(grid: OccupancyGrid, robot_xy, settings: ExplorationSetting
 
     def choose():
         regions = frontier_regions(frontier_mask(grid), settings.min_frontier_cells)
-        return regions, choose_frontier(regions, plan.costs, None, settings)
+        return regions, choose_goal(regions, plan.costs, grid.occupied(), start, 0.0, grid.resolution_m, None, settings)
 
     choice_ms, (regions, _) = timed(choose, repeats)
     query_ms, _ = timed(lambda: (cost_to_go(costmap, start, grid.resolution_m), choose()), repeats)

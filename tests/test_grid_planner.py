@@ -13,7 +13,7 @@ from youbot_drake.autonomy.planning.frontiers import Frontier, frontier_mask
 from youbot_drake.autonomy.planning.grid_planner import (
     Blacklist,
     ExplorationSettings,
-    choose_frontier,
+    choose_goal,
     cost_to_go,
     is_path_blocked,
     next_goal,
@@ -129,50 +129,80 @@ def line_frontier(row, col0, length) -> Frontier:
     return frontier_at([(row, c) for c in range(col0, col0 + length)])
 
 
-def test_the_cheapest_frontier_wins_unless_a_larger_one_is_nearly_as_cheap():
-    costs = np.tile(np.arange(100, dtype=float) * RES, (100, 1))  # cost grows with the column
-    settings = ExplorationSettings(size_bonus_m_per_cell=0.02, max_size_bonus_m=2.0, min_goal_cost_m=0.0)
-    small_near = line_frontier(10, 20, 5)    # 5 cells from column 20: cost 1.0, bonus 0.1
-    large_far = line_frontier(50, 24, 40)    # 40 cells from column 24: cost 1.2, bonus 0.8
-    choice = choose_frontier([small_near, large_far], costs, settings=settings)
-    assert choice.frontier is large_far and choice.goal_cell == (50, 24)
-    assert choice.cost_m == pytest.approx(1.2) and choice.score_m == pytest.approx(0.4)
-    # Without the bonus the nearest wins; the goal is the frontier's cheapest cell.
-    plain = ExplorationSettings(size_bonus_m_per_cell=0.0, min_goal_cost_m=0.0)
-    assert choose_frontier([large_far, small_near], costs, settings=plain).goal_cell == (10, 20)
+def choose(frontiers, costs, robot_cell, blacklist=None, settings=None, previous_cell=None, robot_yaw=0.0):
+    occupied = np.zeros(costs.shape, dtype=bool)
+    return choose_goal(frontiers, costs, occupied, robot_cell, robot_yaw, RES, blacklist, settings, previous_cell)
+
+
+def distance_costs(shape, robot_cell):
+    """Costs to go on an open floor (m): the straight distance from robot_cell."""
+    rows, cols = np.indices(shape)
+    return np.hypot(rows - robot_cell[0], cols - robot_cell[1]) * RES
+
+
+def test_the_goal_is_the_first_stop_of_the_quickest_tour_not_the_nearest_frontier():
+    robot = (50, 150)
+    costs = distance_costs((100, 300), robot)
+    east = line_frontier(50, 190, 5)    # 2 m east
+    west = line_frontier(50, 96, 5)     # 2.5 m west (its cheapest cell: column 100)
+    far_east = line_frontier(50, 250, 5)  # 5 m east
+    settings = ExplorationSettings(min_goal_cost_m=0.0)
+    # Facing north, both near ones a quarter turn away. East first, the tour would come back
+    # past the robot to the west: west first, then east and on.
+    choice = choose([east, west, far_east], costs, robot, settings=settings, robot_yaw=math.pi / 2)
+    assert choice.frontier is west and choice.goal_cell == (50, 100)
+    assert choice.cost_m == pytest.approx(2.5)
+    # Without the far one there is nothing to go on to: the nearer is first.
+    assert choose([east, west], costs, robot, settings=settings, robot_yaw=math.pi / 2).frontier is east
+    # The turn counts: facing west, west wins that one too.
+    assert choose([east, west], costs, robot, settings=settings, robot_yaw=math.pi).frontier is west
     # Unreachable cells are not goals; a frontier with none reachable is skipped.
     walled = costs.copy()
-    walled[:, :30] = np.inf
-    choice = choose_frontier([small_near, large_far], walled, settings=plain)
-    assert choice.frontier is large_far and choice.goal_cell == (50, 30)
-    assert choose_frontier([small_near], walled, settings=plain) is None
+    walled[:, :120] = np.inf
+    assert choose([east, west, far_east], walled, robot, settings=settings, robot_yaw=math.pi / 2).frontier is east
+    assert choose([west], walled, robot, settings=settings) is None
+
+
+def test_the_frontier_being_driven_to_keeps_the_goal_against_a_barely_quicker_one():
+    robot = (50, 150)
+    costs = distance_costs((100, 300), robot)
+    east = line_frontier(50, 190, 5)   # 2 m
+    west = line_frontier(50, 106, 5)   # 2.1 m (column 110)
+    settings = ExplorationSettings(min_goal_cost_m=0.0)
+    north = math.pi / 2
+    assert choose([east, west], costs, robot, settings=settings, robot_yaw=north).frontier is east
+    assert choose([east, west], costs, robot, settings=settings, robot_yaw=north, previous_cell=(50, 112)).frontier is west
+    # Beyond the commitment's radius the last goal is another frontier's.
+    assert choose([east, west], costs, robot, settings=settings, robot_yaw=north, previous_cell=(50, 60)).frontier is east
 
 
 def test_goals_nearer_than_the_minimum_are_taken_only_when_nothing_else_is_left():
     costs = np.tile(np.arange(100, dtype=float) * RES, (100, 1))
-    settings = ExplorationSettings(size_bonus_m_per_cell=0.0, min_goal_cost_m=0.5)
+    settings = ExplorationSettings(min_goal_cost_m=0.5)
     near = line_frontier(10, 2, 4)  # costs 0.1 .. 0.25
     spanning = line_frontier(20, 5, 10)  # costs 0.25 .. 0.7: its goal is its first cell >= 0.5
     far = line_frontier(30, 40, 3)
-    assert choose_frontier([near, spanning, far], costs, settings=settings).goal_cell == (20, 10)
-    assert choose_frontier([near, far], costs, settings=settings).frontier is far
-    assert choose_frontier([near], costs, settings=settings).goal_cell == (10, 2)
+    robot = (20, 0)
+    assert choose([near, spanning, far], costs, robot, settings=settings).goal_cell == (20, 10)
+    assert choose([near, far], costs, robot, settings=settings).frontier is far
+    assert choose([near], costs, robot, settings=settings).goal_cell == (10, 2)
 
 
 def test_blacklisted_goals_and_their_neighbours_are_skipped():
     costs = np.tile(np.arange(100, dtype=float) * RES, (100, 1))
-    settings = ExplorationSettings(size_bonus_m_per_cell=0.0, min_goal_cost_m=0.0)
+    settings = ExplorationSettings(min_goal_cost_m=0.0)
     first = line_frontier(10, 20, 30)
     second = line_frontier(60, 35, 5)
+    robot = (10, 0)
     blacklist = Blacklist(radius_m=0.5, resolution_m=RES)  # 10 cells
-    assert choose_frontier([first, second], costs, blacklist, settings).goal_cell == (10, 20)
+    assert choose([first, second], costs, robot, blacklist, settings).goal_cell == (10, 20)
     blacklist.add((10, 20))
     # Cells 20..30 of the first frontier are within 10 cells of the blacklisted goal.
-    assert choose_frontier([first, second], costs, blacklist, settings).goal_cell == (10, 31)
+    assert choose([first, second], costs, robot, blacklist, settings).goal_cell == (10, 31)
     blacklist.add((10, 31))
     blacklist.add((10, 42))
     assert len(blacklist) == 3
-    assert choose_frontier([first, second], costs, blacklist, settings).goal_cell == (60, 35)
+    assert choose([first, second], costs, robot, blacklist, settings).goal_cell == (60, 35)
     np.testing.assert_array_equal(blacklist.covers([(10, 10), (10, 9), (20, 20), (21, 20)]),
                                   [True, False, True, False])
 

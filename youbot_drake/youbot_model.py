@@ -48,6 +48,13 @@ CHASSIS_RADIUS_M = math.hypot(CHASSIS_HALF_LENGTH_M, CHASSIS_HALF_WIDTH_M)
 ARM_BASE_X_M = -0.166
 # Base-centre frame above the floor (m).
 BASE_HEIGHT_M = 0.096
+# The base's drive caps (docs/robot.md): each wheel at most 0.6 m/s at the rim (12 rad/s on its
+# 0.05 m radius), the yaw rate at most 0.5 rad/s. A wheel of the mecanum mix turns at
+# |forward| + |leftward| + BASE_LEVER_M * |yaw rate|, the lever being half the wheelbase plus
+# half the track (0.228 + 0.158 m).
+BASE_MAX_RIM_SPEED_M_S = 0.6
+BASE_MAX_YAW_RATE_RAD_S = 0.5
+BASE_LEVER_M = 0.386
 # Where the lidar sits on the base (m, base frame): the robot knows its own build.
 HOKUYO_OFFSET_XY = (0.23, 0.0)
 # The course's folded arm pose (deg), J0..J4.

@@ -1,8 +1,14 @@
-"""Frontier exploration: drive to the next frontier until no reachable frontier is left.
+"""Frontier exploration: drive for what the lidar will see until no reachable frontier is left.
 
 The planner (planning/planner.py) runs this for an "explore" goal. Every replan period (or
-when a goal is reached or given up) it asks the grid planner for the next goal (one Dijkstra
-from the robot prices every frontier), smooths the path for the holonomic base and follows it.
+when a goal is reached, given up or comes into view) it asks the grid planner for the next goal
+(one Dijkstra from the robot prices every frontier, each goal scored by the unknown cells in
+sight from it per second of travel), smooths the path for the holonomic base and follows it.
+A frontier cell is done once it is in the lidar's view (planning/viewpoints.py): near enough,
+inside the field of view and in the line of sight. The lidar has seen past it then, so the
+robot turns to the next goal without driving there, and without stopping; a frontier cell
+still there after being in view (the edge of a shadow, a wall's face seen both ways) is
+remembered as seen and no longer counts as a frontier.
 A goal the robot makes no progress towards for a while is blacklisted, so a frontier it cannot
 reach (behind a gap narrower than the robot, say) does not hold the exploration up. Its memory
 is small (cells and waypoints, no search results), so it sits in the planner system's state
@@ -10,13 +16,18 @@ cheaply.
 """
 
 import dataclasses as dc
+import math
 
 import numpy as np
 
+from youbot_drake.autonomy.mapping.mapper import sensor_pose
 from youbot_drake.autonomy.planning.follower import FollowerSettings, follow
+from youbot_drake.autonomy.planning.frontiers import frontier_mask
 from youbot_drake.autonomy.planning.goto import GoToSettings, hold
 from youbot_drake.autonomy.planning.grid_planner import Blacklist, ExplorationSettings, next_goal
 from youbot_drake.autonomy.planning.smoothing import roomy_cells, smooth_path, waypoints_to_world
+from youbot_drake.autonomy.planning.viewpoints import in_view
+from youbot_drake.youbot_model import BASE_MAX_RIM_SPEED_M_S
 
 
 # Sliding out from too near a wall: slowly, as a docking move.
@@ -26,9 +37,19 @@ ESCAPE = GoToSettings()
 @dc.dataclass
 class ExploreSettings:
     planner: ExplorationSettings = dc.field(default_factory=ExplorationSettings)
-    follower: FollowerSettings = dc.field(default_factory=FollowerSettings)
+    # At the rim speed cap while the way ahead is within 45 deg of the heading: the base is
+    # omnidirectional and the lidar sees 120 deg to either side, so it turns while it drives,
+    # aiming 1 m down the path.
+    follower: FollowerSettings = dc.field(default_factory=lambda: FollowerSettings(
+        max_speed_m_s=BASE_MAX_RIM_SPEED_M_S, heading_lookahead_m=1.0, full_speed_heading_rad=math.radians(45),
+        blind_heading_rad=math.radians(110)))
     # Replan this often (s): the map grows as the robot drives, and frontiers close.
     replan_period_s: float = 1.0
+    # A frontier cell is in view (done) within this range of the lidar (m; it sees 5 m, but far
+    # out its rays fan apart and graze the floor's edges) ...
+    in_view_range_m: float = 2.5
+    # ... and this far to either side of its heading (rad; it sees 120 deg).
+    in_view_half_fov_rad: float = math.radians(110)
     # Smoothed segments keep this much more clearance (m) than the planner's radius where they
     # can: the follower cuts corners a little, and a shortcut hugs the corners it cuts.
     smoothing_margin_m: float = 0.1
@@ -53,10 +74,14 @@ class Explorer:
         self.plans = 0
         # Where a start too near a wall escapes to (the plan's entry cell), if it is.
         self.escape_xy = None
+        # Frontier cells that were in view and stayed frontier cells (np.packbits of a bool
+        # grid, so that Drake's copy of this state every tick stays small); None: none yet.
+        self.seen_bits = None
 
     def step(self, grid, pose, t: float, s: ExploreSettings):
         """One control tick: (body twist, finished)."""
-        if self.goal_cell is None or t - self.planned_at >= s.replan_period_s:
+        if (self.goal_cell is None or t - self.planned_at >= s.replan_period_s
+                or self._in_view(grid, pose, np.array([self.goal_cell]), s)[0]):
             if not self._plan(grid, pose, t, s):
                 return np.zeros(3), True
         if self.escape_xy is not None:
@@ -76,8 +101,28 @@ class Explorer:
             self.goal_cell = None
         return twist, False
 
+    def _in_view(self, grid, pose, cells, s: ExploreSettings) -> np.ndarray:
+        sensor = sensor_pose(pose)
+        return in_view(cells, grid.free(), grid.world_to_cell(sensor[:2]), float(sensor[2]),
+                       s.in_view_range_m / grid.resolution_m, s.in_view_half_fov_rad)
+
+    def seen(self, shape) -> np.ndarray:
+        """Bool grid of the frontier cells that were in view and stayed frontier cells."""
+        if self.seen_bits is None:
+            return np.zeros(shape, dtype=bool)
+        return np.unpackbits(self.seen_bits, count=shape[0] * shape[1]).reshape(shape).astype(bool)
+
     def _plan(self, grid, pose, t: float, s: ExploreSettings) -> bool:
-        goal = next_goal(grid, pose[:2], s.planner, self.blacklist)
+        # The map holds this tick's scan already: a frontier cell in view now is one the lidar
+        # has looked at and not seen past.
+        seen = self.seen(grid.shape)
+        frontier = np.argwhere(frontier_mask(grid) & ~seen)
+        looked_at = frontier[self._in_view(grid, pose, frontier, s)]
+        if len(looked_at):
+            seen[looked_at[:, 0], looked_at[:, 1]] = True
+            self.seen_bits = np.packbits(seen)
+        goal = next_goal(grid, pose[:2], s.planner, self.blacklist, robot_yaw=float(pose[2]), seen=seen,
+                         previous_cell=self.goal_cell)
         self.planned_at = t
         self.plans += 1
         if goal is None:

@@ -2,8 +2,10 @@
 
 The base can drive sideways, but the lidar sees only the 240 deg in front, so the follower
 turns to face the way it is going and slows down while the way is outside its view. The
-command is the course's body twist (forward, leftward, yaw rate); the driver applies the
-wheel caps after it.
+command is the course's body twist (forward, leftward, yaw rate) and one the wheels can drive:
+a mecanum wheel's rim turns at |forward| + |leftward| + lever * |yaw rate| (youbot_model), so
+the turn takes its share of the rim speed cap first and the translation gets the rest, which is
+the most along the body's axes (driving at 45 deg to them costs a factor sqrt 2).
 """
 
 import dataclasses as dc
@@ -12,17 +14,21 @@ import math
 import numpy as np
 
 from youbot_drake.planar import rotate, wrap_angle
+from youbot_drake.youbot_model import BASE_LEVER_M, BASE_MAX_RIM_SPEED_M_S, BASE_MAX_YAW_RATE_RAD_S
 
 
 @dc.dataclass(frozen=True)
 class FollowerSettings:
     max_speed_m_s: float = 0.5
     lookahead_m: float = 0.35
+    # The heading aims at the path this far ahead (m), at least lookahead_m: further out, it
+    # turns into a corner before the base reaches it, and wobbles less on a straight.
+    heading_lookahead_m: float = 0.35
     goal_tolerance_m: float = 0.12
     # Slow down within this distance of the path's end (m).
     slow_radius_m: float = 0.6
     yaw_gain_per_s: float = 2.0
-    max_yaw_rate_rad_s: float = 0.5
+    max_yaw_rate_rad_s: float = BASE_MAX_YAW_RATE_RAD_S
     # Full speed while the way ahead is within this angle of the heading (rad) ...
     full_speed_heading_rad: float = math.radians(30)
     # ... and none beyond this one (the lidar is blind behind its 240 deg).
@@ -60,14 +66,16 @@ def follow(path_xy, pose, settings: FollowerSettings = FollowerSettings()):
     if to_goal < settings.goal_tolerance_m:
         return np.zeros(3), True
     if len(path) == 1:
-        carrot = goal
+        carrot = aim = goal
     else:
         s, lengths = _closest_arclength(path, xy)
         carrot = point_at(path, s + settings.lookahead_m, lengths)
+        aim = point_at(path, s + max(settings.heading_lookahead_m, settings.lookahead_m), lengths)
     way = carrot - xy
     if np.linalg.norm(way) < 1e-9:
         way = goal - xy
-    heading = math.atan2(way[1], way[0])
+    look = aim - xy if np.linalg.norm(aim - xy) > 1e-9 else way
+    heading = math.atan2(look[1], look[0])
     error = float(wrap_angle(heading - yaw))
     yaw_rate = float(np.clip(settings.yaw_gain_per_s * error, -settings.max_yaw_rate_rad_s, settings.max_yaw_rate_rad_s))
     lo, hi = settings.full_speed_heading_rad, settings.blind_heading_rad
@@ -76,4 +84,15 @@ def follow(path_xy, pose, settings: FollowerSettings = FollowerSettings()):
     speed = max(speed, 0.05 * view)  # creep to the goal rather than stall short of it
     direction = way / np.linalg.norm(way)
     forward, leftward = rotate(direction, -yaw)
-    return np.array([speed * forward, speed * leftward, yaw_rate]), False
+    # What the turn leaves of the rim speed cap, for a translation in this direction.
+    rim_left = max(BASE_MAX_RIM_SPEED_M_S - BASE_LEVER_M * abs(yaw_rate), 0.0)
+    speed = min(speed, rim_left / (abs(forward) + abs(leftward)))
+    return within_wheel_caps(np.array([speed * forward, speed * leftward, yaw_rate])), False
+
+
+def within_wheel_caps(twist) -> np.ndarray:
+    """The body twist scaled as a whole so that no wheel's rim exceeds BASE_MAX_RIM_SPEED_M_S
+    (unchanged if none does)."""
+    twist = np.asarray(twist, dtype=float)
+    rim = abs(twist[0]) + abs(twist[1]) + BASE_LEVER_M * abs(twist[2])
+    return twist * (BASE_MAX_RIM_SPEED_M_S / rim) if rim > BASE_MAX_RIM_SPEED_M_S else twist

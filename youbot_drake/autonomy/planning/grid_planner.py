@@ -21,8 +21,10 @@ import numpy as np
 from skimage.graph import MCP_Geometric
 
 from youbot_drake.autonomy.mapping.occupancy_grid import SOFT_COST_DECAY_M, SOFT_COST_WEIGHT, OccupancyGrid
-from youbot_drake.youbot_model import CHASSIS_RADIUS_M
+from youbot_drake.planar import wrap_angle
+from youbot_drake.youbot_model import BASE_MAX_RIM_SPEED_M_S, BASE_MAX_YAW_RATE_RAD_S, CHASSIS_RADIUS_M
 from youbot_drake.autonomy.planning.frontiers import Frontier, frontier_mask, frontier_regions
+from youbot_drake.autonomy.planning.tour import coarse_passable, leg_lengths, tour_seconds
 
 
 # The costmap keeps the base's centre this far (m) from anything mapped: 5 cm more than the
@@ -41,9 +43,21 @@ class ExplorationSettings:
     soft_cost_decay_m: float = SOFT_COST_DECAY_M
     # Frontier regions smaller than this are ignored (0.4 m of frontier at 0.05 m).
     min_frontier_cells: int = 8
-    # The frontier choice (choose_frontier): score = cost - min(bonus per cell * cells, max bonus).
-    size_bonus_m_per_cell: float = 0.02
-    max_size_bonus_m: float = 2.0
+    # The goal choice (choose_goal): the first stop of the quickest tour of the frontiers
+    # (planning/tour.py), in seconds: the path at the base's rim speed and the turn towards the
+    # first goal at its yaw rate cap (youbot_model).
+    speed_m_s: float = BASE_MAX_RIM_SPEED_M_S
+    yaw_rate_rad_s: float = BASE_MAX_YAW_RATE_RAD_S
+    # The tour takes the nearest this many frontiers (one coarse Dijkstra each), and runs its
+    # legs between them on blocks of this many cells a side (0.2 m at 0.05 m).
+    tour_candidates: int = 8
+    tour_block_cells: int = 4
+    # The frontier being driven to keeps its goal unless another's tour is this much quicker
+    # (s): two nearly equal tours would otherwise swap at every re-plan. A frontier is the one
+    # being driven to when it has a usable cell within commitment_radius_m of the last goal
+    # (frontiers recede as the lidar sees into them).
+    commitment_s: float = 3.0
+    commitment_radius_m: float = 1.5
     # Goals cheaper than this (about: nearer along the path) are taken only when nothing else is
     # left: driving 0.2 m to the frontier just behind the robot shows little.
     min_goal_cost_m: float = 0.5
@@ -164,23 +178,27 @@ class FrontierChoice:
     frontier: Frontier
     goal_cell: tuple[int, int]
     cost_m: float  # cost to go to goal_cell
-    score_m: float  # cost_m minus the size bonus: the lowest wins
+    tour_s: float  # the tour's time with this goal first (less the commitment): the lowest wins
 
 
-def choose_frontier(frontiers: list[Frontier], costs: np.ndarray, blacklist: Blacklist | None = None,
-                    settings: ExplorationSettings | None = None) -> FrontierChoice | None:
+def choose_goal(frontiers: list[Frontier], costs: np.ndarray, occupied: np.ndarray, robot_cell, robot_yaw: float,
+                resolution_m: float, blacklist: Blacklist | None = None, settings: ExplorationSettings | None = None,
+                previous_cell=None) -> FrontierChoice | None:
     """The frontier to explore next, and the goal cell on it; None if no frontier cell is usable.
 
     A frontier's usable cells are those reachable (finite cost) and not blacklisted. Its goal is
     its cheapest usable cell, the near edge of the frontier: the lidar sees up to 5 m past it.
-    Its score is that cost minus a size bonus, min(size_bonus_m_per_cell * usable cells,
-    max_size_bonus_m): a long frontier (an open doorway, a room's edge) wins over a speck at
-    nearly the same cost. The lowest score wins (ties: the lower cost, then the larger frontier).
-    Cells cheaper than min_goal_cost_m are considered only if no frontier has a usable cell
-    beyond it, so that exploration ends only when nothing usable is left.
+    Getting there takes cost / speed_m_s plus the turn from robot_yaw towards it /
+    yaw_rate_rad_s. Of the tour_candidates quickest to get to, the goal is the first stop of the
+    quickest tour (tour.py; legs on the coarse grid of `occupied`, at speed_m_s). The frontier
+    with a usable cell within commitment_radius_m of previous_cell (the goal being driven to)
+    has commitment_s taken off its tour. Ties: the lower cost. Cells cheaper than
+    min_goal_cost_m are considered only if no frontier has a usable cell beyond it, so that
+    exploration ends only when nothing usable is left.
     """
     settings = settings or ExplorationSettings()
-    candidates = []
+    robot = np.asarray(robot_cell, dtype=float)
+    candidates = []  # (near_ok, seconds to get there, cost, goal cell, frontier, committed)
     for frontier in frontiers:
         cell_costs = costs[frontier.cells[:, 0], frontier.cells[:, 1]]
         usable = np.isfinite(cell_costs)
@@ -188,19 +206,38 @@ def choose_frontier(frontiers: list[Frontier], costs: np.ndarray, blacklist: Bla
             usable &= ~blacklist.covers(frontier.cells)
         if not usable.any():
             continue
-        bonus = min(settings.size_bonus_m_per_cell * int(usable.sum()), settings.max_size_bonus_m)
         for near_ok in (False, True):
             allowed = usable if near_ok else usable & (cell_costs >= settings.min_goal_cost_m)
             if allowed.any():
-                i = int(np.argmin(np.where(allowed, cell_costs, np.inf)))
-                cost = float(cell_costs[i])
-                candidates.append((near_ok, cost - bonus, cost, -frontier.size, len(candidates),
-                                   FrontierChoice(frontier, (int(frontier.cells[i, 0]), int(frontier.cells[i, 1])),
-                                                  cost, cost - bonus)))
                 break
+        i = int(np.argmin(np.where(allowed, cell_costs, np.inf)))
+        goal = (int(frontier.cells[i, 0]), int(frontier.cells[i, 1]))
+        cost = float(cell_costs[i])
+        d = np.asarray(goal) - robot
+        turn = abs(float(wrap_angle(math.atan2(d[0], d[1]) - robot_yaw))) if np.any(d) else 0.0
+        seconds = cost / settings.speed_m_s + turn / settings.yaw_rate_rad_s
+        committed = False
+        if previous_cell is not None:
+            d2 = np.sum((frontier.cells[usable] - np.asarray(previous_cell)) ** 2, axis=1)
+            committed = bool(d2.min() <= (settings.commitment_radius_m / resolution_m) ** 2)
+        candidates.append((near_ok, seconds, cost, goal, frontier, committed))
     if not candidates:
         return None
-    return min(candidates, key=lambda c: c[:5])[-1]
+    near_ok = min(c[0] for c in candidates)
+    candidates = sorted((c for c in candidates if c[0] == near_ok), key=lambda c: (c[1], c[2]))
+    candidates = candidates[:settings.tour_candidates]
+    first = np.array([c[1] for c in candidates])
+    if len(candidates) > 1:
+        f = settings.tour_block_cells
+        blocks = np.array([c[3] for c in candidates]) // f
+        legs = leg_lengths(coarse_passable(occupied, f), blocks, f * resolution_m) / settings.speed_m_s
+        tours = tour_seconds(first, legs)
+    else:
+        tours = first.copy()
+    tours -= np.array([settings.commitment_s if c[5] else 0.0 for c in candidates])
+    best = min(range(len(candidates)), key=lambda i: (tours[i], candidates[i][2]))
+    _, _, cost, goal, frontier, _ = candidates[best]
+    return FrontierChoice(frontier, goal, cost, float(tours[best]))
 
 
 def is_path_blocked(path_cells, costmap: np.ndarray, from_index: int = 0) -> bool:
@@ -231,9 +268,12 @@ class Goal:
 
 
 def next_goal(grid: OccupancyGrid, robot_xy, settings: ExplorationSettings | None = None,
-              blacklist: Blacklist | None = None) -> Goal | None:
-    """The next exploration goal from the robot's position, or None when exploration is over (no
-    reachable, non-blacklisted frontier is left)."""
+              blacklist: Blacklist | None = None, robot_yaw: float = 0.0, seen: np.ndarray | None = None,
+              previous_cell=None) -> Goal | None:
+    """The next exploration goal from the robot's position and heading, or None when exploration
+    is over (no reachable, non-blacklisted frontier is left). `seen` (bool, the grid's shape)
+    marks frontier cells that are done (they were in the lidar's view): they are no frontier.
+    `previous_cell` is the goal being driven to (choose_goal's commitment)."""
     settings = settings or ExplorationSettings()
     costmap = grid.costmap(settings.robot_radius_m, settings.soft_cost_weight, settings.soft_cost_decay_m)
     start = grid.world_to_cell(robot_xy)
@@ -241,8 +281,12 @@ def next_goal(grid: OccupancyGrid, robot_xy, settings: ExplorationSettings | Non
         raise ValueError(f"the robot at {tuple(robot_xy)} is outside the grid (lower-left corner "
                          f"{grid.lower_left_xy}, {grid.settings.size_m} m)")
     plan = cost_to_go(costmap, start, grid.resolution_m, settings.max_escape_m)
-    frontiers = frontier_regions(frontier_mask(grid), settings.min_frontier_cells)
-    choice = choose_frontier(frontiers, plan.costs, blacklist, settings)
+    mask = frontier_mask(grid)
+    if seen is not None:
+        mask &= ~seen
+    frontiers = frontier_regions(mask, settings.min_frontier_cells)
+    choice = choose_goal(frontiers, plan.costs, grid.occupied(), start, robot_yaw, grid.resolution_m, blacklist,
+                         settings, previous_cell)
     if choice is None:
         return None
     return Goal(choice.goal_cell, grid.cell_to_world(choice.goal_cell), plan.path_to(choice.goal_cell),
