@@ -56,4 +56,4 @@ def test_a_frontier_already_in_view_is_not_driven_to():
     assert seen[frontier & door].all()
     assert not seen[frontier & ~door].any()
     # A frontier in view is no frontier: from where the robot stands, the corner is all that is left.
-    assert next_goal(grid, pose[:2], s.planner, robot_yaw=float(pose[2]), seen=seen).cell == explorer.goal_cell
+    assert next_goal(grid, pose[:2], s.planner, robot_yaw=float(pose[2]), frontier=frontier & ~seen).cell == explorer.goal_cell

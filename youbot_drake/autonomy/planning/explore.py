@@ -81,7 +81,7 @@ class Explorer:
     def step(self, grid, pose, t: float, s: ExploreSettings):
         """One control tick: (body twist, finished)."""
         if (self.goal_cell is None or t - self.planned_at >= s.replan_period_s
-                or self._in_view(grid, pose, np.array([self.goal_cell]), s)[0]):
+                or self._goal_in_view(grid, pose, s)):
             if not self._plan(grid, pose, t, s):
                 return np.zeros(3), True
         if self.escape_xy is not None:
@@ -101,6 +101,12 @@ class Explorer:
             self.goal_cell = None
         return twist, False
 
+    def _goal_in_view(self, grid, pose, s: ExploreSettings) -> bool:
+        sensor = sensor_pose(pose)
+        if np.linalg.norm(self.goal_xy - sensor[:2]) > s.in_view_range_m:  # the cheap test first
+            return False
+        return bool(self._in_view(grid, pose, np.array([self.goal_cell]), s)[0])
+
     def _in_view(self, grid, pose, cells, s: ExploreSettings) -> np.ndarray:
         sensor = sensor_pose(pose)
         return in_view(cells, grid.free(), grid.world_to_cell(sensor[:2]), float(sensor[2]),
@@ -116,12 +122,14 @@ class Explorer:
         # The map holds this tick's scan already: a frontier cell in view now is one the lidar
         # has looked at and not seen past.
         seen = self.seen(grid.shape)
-        frontier = np.argwhere(frontier_mask(grid) & ~seen)
-        looked_at = frontier[self._in_view(grid, pose, frontier, s)]
+        frontier = frontier_mask(grid) & ~seen
+        cells = np.argwhere(frontier)
+        looked_at = cells[self._in_view(grid, pose, cells, s)]
         if len(looked_at):
             seen[looked_at[:, 0], looked_at[:, 1]] = True
+            frontier[looked_at[:, 0], looked_at[:, 1]] = False
             self.seen_bits = np.packbits(seen)
-        goal = next_goal(grid, pose[:2], s.planner, self.blacklist, robot_yaw=float(pose[2]), seen=seen,
+        goal = next_goal(grid, pose[:2], s.planner, self.blacklist, robot_yaw=float(pose[2]), frontier=frontier,
                          previous_cell=self.goal_cell)
         self.planned_at = t
         self.plans += 1

@@ -268,12 +268,13 @@ class Goal:
 
 
 def next_goal(grid: OccupancyGrid, robot_xy, settings: ExplorationSettings | None = None,
-              blacklist: Blacklist | None = None, robot_yaw: float = 0.0, seen: np.ndarray | None = None,
+              blacklist: Blacklist | None = None, robot_yaw: float = 0.0, frontier: np.ndarray | None = None,
               previous_cell=None) -> Goal | None:
     """The next exploration goal from the robot's position and heading, or None when exploration
-    is over (no reachable, non-blacklisted frontier is left). `seen` (bool, the grid's shape)
-    marks frontier cells that are done (they were in the lidar's view): they are no frontier.
-    `previous_cell` is the goal being driven to (choose_goal's commitment)."""
+    is over (no reachable, non-blacklisted frontier is left). `frontier` (bool, the grid's
+    shape) is the frontier mask to explore, frontiers.frontier_mask(grid) by default (the
+    explorer's leaves out the cells that are done). `previous_cell` is the goal being driven to
+    (choose_goal's commitment)."""
     settings = settings or ExplorationSettings()
     costmap = grid.costmap(settings.robot_radius_m, settings.soft_cost_weight, settings.soft_cost_decay_m)
     start = grid.world_to_cell(robot_xy)
@@ -281,9 +282,7 @@ def next_goal(grid: OccupancyGrid, robot_xy, settings: ExplorationSettings | Non
         raise ValueError(f"the robot at {tuple(robot_xy)} is outside the grid (lower-left corner "
                          f"{grid.lower_left_xy}, {grid.settings.size_m} m)")
     plan = cost_to_go(costmap, start, grid.resolution_m, settings.max_escape_m)
-    mask = frontier_mask(grid)
-    if seen is not None:
-        mask &= ~seen
+    mask = frontier_mask(grid) if frontier is None else frontier
     frontiers = frontier_regions(mask, settings.min_frontier_cells)
     choice = choose_goal(frontiers, plan.costs, grid.occupied(), start, robot_yaw, grid.resolution_m, blacklist,
                          settings, previous_cell)
