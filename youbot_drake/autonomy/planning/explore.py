@@ -50,6 +50,11 @@ class ExploreSettings:
     in_view_range_m: float = 2.5
     # ... and this far to either side of its heading (rad; it sees 120 deg).
     in_view_half_fov_rad: float = math.radians(110)
+    # The goal coming into view re-plans at once when it is this much (m, rad) inside the view:
+    # a plan leaves the cells in view out, so the next goal often lies just outside it, and
+    # without the margin one re-plan followed another tick after tick as the robot drove.
+    retarget_margin_m: float = 0.5
+    retarget_margin_rad: float = math.radians(10)
     # Smoothed segments keep this much more clearance (m) than the planner's radius where they
     # can: the follower cuts corners a little, and a shortcut hugs the corners it cuts.
     smoothing_margin_m: float = 0.1
@@ -102,15 +107,18 @@ class Explorer:
         return twist, False
 
     def _goal_in_view(self, grid, pose, s: ExploreSettings) -> bool:
+        """The goal is in view, well inside (the margins)."""
         sensor = sensor_pose(pose)
-        if np.linalg.norm(self.goal_xy - sensor[:2]) > s.in_view_range_m:  # the cheap test first
+        range_m = s.in_view_range_m - s.retarget_margin_m
+        if np.linalg.norm(self.goal_xy - sensor[:2]) > range_m:  # the cheap test first
             return False
-        return bool(self._in_view(grid, pose, np.array([self.goal_cell]), s)[0])
+        return bool(self._in_view(grid, pose, np.array([self.goal_cell]), range_m,
+                                  s.in_view_half_fov_rad - s.retarget_margin_rad)[0])
 
-    def _in_view(self, grid, pose, cells, s: ExploreSettings) -> np.ndarray:
+    def _in_view(self, grid, pose, cells, range_m: float, half_fov_rad: float) -> np.ndarray:
         sensor = sensor_pose(pose)
         return in_view(cells, grid.free(), grid.world_to_cell(sensor[:2]), float(sensor[2]),
-                       s.in_view_range_m / grid.resolution_m, s.in_view_half_fov_rad)
+                       range_m / grid.resolution_m, half_fov_rad)
 
     def seen(self, shape) -> np.ndarray:
         """Bool grid of the frontier cells that were in view and stayed frontier cells."""
@@ -124,7 +132,7 @@ class Explorer:
         seen = self.seen(grid.shape)
         frontier = frontier_mask(grid) & ~seen
         cells = np.argwhere(frontier)
-        looked_at = cells[self._in_view(grid, pose, cells, s)]
+        looked_at = cells[self._in_view(grid, pose, cells, s.in_view_range_m, s.in_view_half_fov_rad)]
         if len(looked_at):
             seen[looked_at[:, 0], looked_at[:, 1]] = True
             frontier[looked_at[:, 0], looked_at[:, 1]] = False
