@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from youbot_drake.station.driver import body_twist, next_wheel_speeds
+from youbot_drake.autonomy.planning.explore import ExploreSettings
 from youbot_drake.autonomy.planning.follower import FollowerSettings, follow
+from youbot_drake.youbot_model import BASE_LEVER_M, BASE_MAX_RIM_SPEED_M_S
 
 
 def drive(path, pose, steps=1500, dt=0.05):
@@ -61,3 +63,18 @@ def test_respects_the_speed_and_yaw_caps():
         twist, _ = follow(path, pose)
         assert np.hypot(twist[0], twist[1]) <= FollowerSettings().max_speed_m_s + 1e-12
         assert abs(twist[2]) <= FollowerSettings().max_yaw_rate_rad_s + 1e-12
+
+
+def test_the_turn_takes_its_share_of_the_wheels_rim_speed_first():
+    fast = ExploreSettings().follower  # exploration's: at the rim cap
+    path = np.array([[0.0, 0.0], [10.0, 0.0]])
+    straight, _ = follow(path, (0.0, 0.0, 0.0), fast)
+    assert straight == pytest.approx([BASE_MAX_RIM_SPEED_M_S, 0.0, 0.0])
+    for pose in [(0, 0, 0.3), (0, 0, -0.6), (2, 0.5, 1.2), (1, -0.2, 0.05)]:
+        twist, _ = follow(path, pose, fast)
+        rim = abs(twist[0]) + abs(twist[1]) + BASE_LEVER_M * abs(twist[2])
+        assert rim <= BASE_MAX_RIM_SPEED_M_S + 1e-9
+    # A 0.3 rad heading error: the turn at 0.5 rad/s leaves 0.6 - 0.386 * 0.5 m/s of rim for
+    # a translation 0.3 rad off the body's axis.
+    twist, _ = follow(path, (0.0, 0.0, 0.3), fast)
+    assert np.hypot(twist[0], twist[1]) == pytest.approx((0.6 - 0.386 * 0.5) / (math.cos(0.3) + math.sin(0.3)), rel=0.02)

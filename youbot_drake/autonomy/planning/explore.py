@@ -2,8 +2,8 @@
 
 The planner (planning/planner.py) runs this for an "explore" goal. Every replan period (or
 when a goal is reached, given up or comes into view) it asks the grid planner for the next goal
-(one Dijkstra from the robot prices every frontier, each goal scored by the unknown cells in
-sight from it per second of travel), smooths the path for the holonomic base and follows it.
+(one Dijkstra from the robot prices every frontier; the goal is the first stop of the quickest
+tour of them, planning/tour.py), smooths the path for the holonomic base and follows it.
 A frontier cell is done once it is in the lidar's view (planning/viewpoints.py): near enough,
 inside the field of view and in the line of sight. The lidar has seen past it then, so the
 robot turns to the next goal without driving there, and without stopping; a frontier cell

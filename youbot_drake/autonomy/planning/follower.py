@@ -84,15 +84,8 @@ def follow(path_xy, pose, settings: FollowerSettings = FollowerSettings()):
     speed = max(speed, 0.05 * view)  # creep to the goal rather than stall short of it
     direction = way / np.linalg.norm(way)
     forward, leftward = rotate(direction, -yaw)
-    # What the turn leaves of the rim speed cap, for a translation in this direction.
+    # What the turn leaves of the rim speed cap (max_yaw_rate_rad_s is within the yaw cap, so
+    # something is left), for a translation in this direction.
     rim_left = max(BASE_MAX_RIM_SPEED_M_S - BASE_LEVER_M * abs(yaw_rate), 0.0)
     speed = min(speed, rim_left / (abs(forward) + abs(leftward)))
-    return within_wheel_caps(np.array([speed * forward, speed * leftward, yaw_rate])), False
-
-
-def within_wheel_caps(twist) -> np.ndarray:
-    """The body twist scaled as a whole so that no wheel's rim exceeds BASE_MAX_RIM_SPEED_M_S
-    (unchanged if none does)."""
-    twist = np.asarray(twist, dtype=float)
-    rim = abs(twist[0]) + abs(twist[1]) + BASE_LEVER_M * abs(twist[2])
-    return twist * (BASE_MAX_RIM_SPEED_M_S / rim) if rim > BASE_MAX_RIM_SPEED_M_S else twist
+    return np.array([speed * forward, speed * leftward, yaw_rate]), False
