@@ -100,3 +100,27 @@ def test_the_missions_view_port_says_its_phase_and_what_it_found():
     assert view == MissionView("localize")
     for i in range(mission.num_input_ports()):
         assert not mission.HasDirectFeedthrough(i, mission.GetOutputPort("view").get_index())
+
+
+def _transform(meshcat, path):
+    import msgpack  # comes with Ray
+
+    packed = meshcat._GetPackedTransform(path)
+    return None if not packed else np.array(msgpack.unpackb(packed)["matrix"]).reshape(4, 4).T
+
+
+def test_in_slam_the_map_frame_layers_are_placed_at_the_start_pose_and_the_truth_is_not():
+    from youbot_drake.overlays import WORLD_FRAME_LAYERS, AutonomyOverlay
+
+    meshcat = make_meshcat()
+    AutonomyOverlay(meshcat, ["estimate.pose", "ground_truth.youbot_pose"], map_in_world=(1.0, -2.0, 0.5))
+    for name in LAYERS:
+        X = _transform(meshcat, f"/autonomy/{name}")
+        if name in WORLD_FRAME_LAYERS:
+            assert X is None, name
+        else:
+            assert np.allclose(X[:3, 3], [1.0, -2.0, 0.0]), name
+            assert np.isclose(np.arctan2(X[1, 0], X[0, 0]), 0.5), name
+    meshcat = make_meshcat()
+    AutonomyOverlay(meshcat, ["estimate.pose"])  # the map frame is the world's: nothing moved
+    assert _transform(meshcat, "/autonomy/map") is None

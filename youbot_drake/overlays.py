@@ -20,6 +20,10 @@ control panel:
   overview camera; a replay has it too), and as the label of a button in the control panel
   ("phase: explore").
 
+Everything but `truth` is in the robot's map frame. That is the world's frame, except in SLAM,
+where the map frame is the robot's start pose: `map_in_world` (x, y, yaw; the harness knows it,
+the robot does not) then places those layers in the world.
+
 It draws from periodic publish events, the map once a second and the rest a few times a
 second, so the plant's steps never call into Python. The autonomy itself draws nothing.
 
@@ -51,6 +55,8 @@ from youbot_drake.autonomy.planning.planner import PlannerStatus
 
 ROOT = "/autonomy"
 LAYERS = ("map", "estimate", "truth", "particles", "path", "goal", "lidar", "tables", "objects", "phase")
+# The layers drawn in the world's frame; the others are in the robot's map frame.
+WORLD_FRAME_LAYERS = ("truth",)
 # The map's colours (RGB): free, occupied, unknown.
 FREE_RGB = (150, 200, 255)
 OCCUPIED_RGB = (20, 40, 120)
@@ -180,7 +186,7 @@ class AutonomyOverlay(LeafSystem):
     `recording`: the Meshcat is recording a replay (each drawing kept, shown by visibility)."""
 
     def __init__(self, meshcat, inputs, recording: bool = False, settings: OverlaySettings = OverlaySettings(),
-                 num_rays: int = 512):
+                 num_rays: int = 512, map_in_world=None):
         super().__init__()
         self._meshcat = meshcat
         self._settings = settings
@@ -195,6 +201,14 @@ class AutonomyOverlay(LeafSystem):
             else:
                 self._ports[name] = self.DeclareVectorInputPort(name, sizes[name])
         self._layers = {name: Layer(meshcat, name, recording) for name in LAYERS}
+        if map_in_world is not None:
+            x, y, yaw = map_in_world
+            X_WM = RigidTransform(RotationMatrix.MakeZRotation(yaw), [x, y, 0.0])
+            for name in LAYERS:
+                if name not in WORLD_FRAME_LAYERS:
+                    meshcat.SetTransform(self._layers[name].path, X_WM)
+                    if recording:
+                        meshcat.SetTransform(self._layers[name].path, X_WM, 0.0)
         self._phase_button = None
         self._scratch = tempfile.TemporaryDirectory(prefix="youbot-overlay-")
         self._images = 0
@@ -371,16 +385,18 @@ OVERLAY_INPUTS = ("map.grid", "estimate.pose", "estimate.particles", "planner.st
 
 
 def add_overlays(builder, meshcat, station, autonomy, recording: bool = False,
-                 settings: OverlaySettings | None = None) -> AutonomyOverlay:
+                 settings: OverlaySettings | None = None, map_in_world=None) -> AutonomyOverlay:
     """Adds an AutonomyOverlay beside `autonomy` (a diagram exporting some of OVERLAY_INPUTS;
     a teleop's estimator and mapper do too) and wires it: those outputs, the station's
     `hokuyo.points` and `ground_truth.youbot_pose`. `settings` default: REPLAY_SETTINGS when
-    recording, else OverlaySettings()."""
+    recording, else OverlaySettings(). `map_in_world`: the robot's map frame in the world (x, y,
+    yaw), when it is not the world's own (SLAM: the start pose)."""
     if settings is None:
         settings = REPLAY_SETTINGS if recording else OverlaySettings()
     inputs = [n for n in OVERLAY_INPUTS if autonomy.HasOutputPort(n)] + ["hokuyo.points", "ground_truth.youbot_pose"]
     num_rays = station.GetOutputPort("hokuyo.points").size() // 3
-    overlay = builder.AddNamedSystem("overlays", AutonomyOverlay(meshcat, inputs, recording, settings, num_rays))
+    overlay = builder.AddNamedSystem("overlays", AutonomyOverlay(meshcat, inputs, recording, settings, num_rays,
+                                                                  map_in_world))
     for name in inputs:
         source = autonomy if autonomy.HasOutputPort(name) else station
         builder.Connect(source.GetOutputPort(name), overlay.GetInputPort(name))

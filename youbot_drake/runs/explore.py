@@ -121,7 +121,7 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
     if options.meshcat is not None and options.overlays:
         from youbot_drake.overlays import add_overlays
 
-        add_overlays(builder, options.meshcat, station, autonomy, recording=bool(options.record))
+        add_overlays(builder, options.meshcat, station, autonomy, recording=bool(options.record), map_in_world=map_frame)
     period = scenario.control_period_s
     true_log = builder.AddSystem(VectorLogSink(3, publish_period=period))
     estimate_log = builder.AddSystem(VectorLogSink(3, publish_period=period))

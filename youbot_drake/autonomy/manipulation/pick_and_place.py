@@ -288,6 +288,19 @@ class _Obstacles:
         check_obstacles(self.kin, motion, self.clearance_m)
 
 
+def _to_and_along(kin: YoubotKinematics, f, start_q, first_B, second_B, carry: CarryPose, grasp: SideGrasp,
+                  timing: MotionTiming, clear, name: str, gripper_m: float):
+    """The move from `start_q` through the tuck to the pose at `first_B` (an ArmMotion named
+    `name`, the gripper at `gripper_m`), then the straight tip line on to `second_B`: (that
+    motion, the line's trajectory, the angles at its end). A pick's way in and a place's way down."""
+    q_first = kin.solve(first_B, f.approach_B, f.fingers_B, min_clearance_m=clear)
+    start_q = np.asarray(start_q, dtype=float)
+    to_first = ArmMotion.joined(name, _through_the_tuck(kin, start_q, q_first, carry, grasp, timing), start_q,
+                                gripper_m, timing)
+    line, q_second = tip_line(kin, first_B, second_B, f.approach_B, f.fingers_B, q_first, timing, clear)
+    return to_first, line, q_second
+
+
 def plan_pick(kin: YoubotKinematics, base_pose_xyyaw, object_center_W, approach_yaw_W: float,
               table_top_z: float, start_q, grasp: SideGrasp = SideGrasp(), carry: CarryPose = CarryPose(),
               timing: MotionTiming = MotionTiming(), obstacles_W=(), object_box_W: ObstacleBox | None = None,
@@ -324,11 +337,8 @@ def plan_pick(kin: YoubotKinematics, base_pose_xyyaw, object_center_W, approach_
     with _Obstacles(kin, f, obstacles_W, grasp) as obstacles:
         kin.set_fingers(ym.GRIPPER_OPEN_M)
         clear = obstacles.ik_clearance_m
-        q_pre = kin.solve(pre_B, f.approach_B, f.fingers_B, min_clearance_m=clear)
-        start_q = np.asarray(start_q, dtype=float)
-        to_pre = _through_the_tuck(kin, start_q, q_pre, carry, grasp, timing)
-        to_pre_grasp = ArmMotion.joined("to_pre_grasp", to_pre, start_q, ym.GRIPPER_OPEN_M, timing)
-        in_arm, q_grasp = tip_line(kin, pre_B, grasp_B, f.approach_B, f.fingers_B, q_pre, timing, clear)
+        to_pre_grasp, in_arm, q_grasp = _to_and_along(kin, f, start_q, pre_B, grasp_B, carry, grasp, timing, clear,
+                                                      "to_pre_grasp", ym.GRIPPER_OPEN_M)
         approach = ArmMotion("approach", in_arm, ym.GRIPPER_OPEN_M)
         out_arm = in_arm.Clone()
         out_arm.ReverseTime()
@@ -395,11 +405,8 @@ def plan_place(kin: YoubotKinematics, base_pose_xyyaw, place_center_W, approach_
         clear = obstacles.ik_clearance_m
         kin.set_fingers(held_opening_m)
         kin.set_held(held_box_G)
-        q_above = kin.solve(above_B, f.approach_B, f.fingers_B, min_clearance_m=clear)
-        start_q = np.asarray(start_q, dtype=float)
-        to_pre = _through_the_tuck(kin, start_q, q_above, carry, grasp, timing)
-        to_pre_place = ArmMotion.joined("to_pre_place", to_pre, start_q, ym.GRIPPER_CLOSED_M, timing)
-        down_arm, q_placed = tip_line(kin, above_B, placed_B, f.approach_B, f.fingers_B, q_above, timing, clear)
+        to_pre_place, down_arm, q_placed = _to_and_along(kin, f, start_q, above_B, placed_B, carry, grasp, timing,
+                                                         clear, "to_pre_place", ym.GRIPPER_CLOSED_M)
         lower = ArmMotion("lower", down_arm, ym.GRIPPER_CLOSED_M)
         kin.set_fingers(ym.GRIPPER_OPEN_M)
         kin.set_held(None)
