@@ -98,3 +98,11 @@ def test_explore_names_the_replay_in_its_wrote_line_and_moves_it_into_place(tmp_
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == sorted(
         ["metrics.json", "map.png", "map.pgm", "map.yaml", *(["replay.html"] if record.startswith("out/") else [])])
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+@pytest.mark.parametrize("command", [["run"], ["manipulate", "--map", "out/explore"]])
+def test_the_platform_is_off_unless_asked_for(command):
+    from youbot_drake.cli import _manipulation, make_parser
+
+    assert not _manipulation(make_parser().parse_args(command)).use_platform
+    assert _manipulation(make_parser().parse_args([*command, "--platform"])).use_platform

@@ -199,3 +199,29 @@ def test_an_unreachable_place_pose_is_passed_over_and_at_the_end_the_object_goes
     bench.planner_says("unreachable")
     assert bench.tick() == "failed"
     assert "still held" in bench.m.failure
+
+
+def _find_tables_on(grid):
+    mission = Mission(manipulate=True)
+    m = mission.manipulation
+    r = Readings(np.zeros(3), np.eye(3), grid, PlannerStatus(0, "idle"))
+    return m, m.find_tables(0.0, r, SimpleNamespace(settings=S), mission)
+
+
+def test_two_tables_on_the_map_are_inspected_and_one_is_not_enough():
+    grid = corner_room(np.array([-1.2, 1.2]))
+    rows, cols = np.indices(grid.shape)
+    xy = grid.cell_to_world(np.stack([rows, cols], axis=-1))
+
+    def table(center):  # a rim the lidar saw, its inside never seen
+        distance = np.linalg.norm(xy - center, axis=-1)
+        grid.logodds[distance < 0.36] = 0.0
+        grid.logodds[np.abs(distance - 0.4) < 0.03] = grid.settings.max_logodds
+
+    table([-1.2, 1.2])
+    m, event = _find_tables_on(grid)
+    assert event == "no_tables" and "no three tables" in m.failure
+    table([1.0, -1.0])
+    m, event = _find_tables_on(grid)
+    assert event == "tables_found" and len(m.tables) == 2 and m.failure is None
+    assert any("only 2 tables" in message for _, message in m.log)

@@ -28,7 +28,7 @@ class Scene:
         self.m.tables = [types.SimpleNamespace(center_xy=np.zeros(2))]
         self.m.source, self.m.target = 0, 0
         self.m.objects = list(objects)
-        self.tools = Tools(kinematics=None, settings=ManipulationSettings(**settings))
+        self.tools = Tools(kinematics=None, settings=ManipulationSettings(**{"use_platform": True, **settings}))
         self.grasp = GraspStatus()
 
     def call(self, phase, t=1.0):

@@ -275,8 +275,15 @@ def _move_replay(src: Path, dst: Path) -> None:
         raise OutputError(f"{dst}: cannot write the replay ({e.strerror or e}); it is in {src}") from None
 
 
+def _manipulation(args):
+    """What the mission moves the objects with: --platform stages them on the robot's back."""
+    from youbot_drake.autonomy.mission.manipulate import ManipulationSettings
+
+    return ManipulationSettings(use_platform=args.platform)
+
+
 def run_mission(args) -> dict:
-    return run_explore(args, manipulate=True)
+    return run_explore(args, manipulate=_manipulation(args))
 
 
 def _saved_map(args, scenario):
@@ -295,7 +302,7 @@ def _saved_map(args, scenario):
 
 def run_manipulate(args) -> dict:
     """The mission from the map in --map (run_explore reads and checks it)."""
-    return run_explore(args, manipulate=True)
+    return run_explore(args, manipulate=_manipulation(args))
 
 
 def run_houses(args) -> dict:
@@ -439,6 +446,9 @@ def make_parser() -> argparse.ArgumentParser:
         command.add_argument("--meshcat", action="store_true", help=MESHCAT_HELP)
         command.add_argument("--tables", choices=("easy", "all"), default="easy",
                              help="easy: table 1's objects (2.i); all: both tables (2.ii, not built yet)")
+        command.add_argument("--platform", action="store_true",
+                             help="stage up to three objects on the robot's back platform and carry them in one "
+                                  "trip (off by default: see README)")
         command.set_defaults(run=run)
 
     houses = commands.add_parser("houses", help="write random houses (scenario files and pictures)")

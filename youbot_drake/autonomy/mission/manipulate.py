@@ -67,6 +67,10 @@ from youbot_drake.autonomy.perception.objects import classify_table, cluster_obj
 from youbot_drake.autonomy.perception.tables import TABLE_HEIGHT_M, TableDetectionError, find_tables
 
 
+# The tables the mission can work with: the target and the source.
+MIN_TABLES = 2
+
+
 @dc.dataclass(frozen=True)
 class ManipulationSettings:
     look: LookSettings = dc.field(default_factory=LookSettings)
@@ -89,7 +93,11 @@ class ManipulationSettings:
     # Stop after placing this many objects (None: all); tests move one.
     max_objects: int | None = None
     # Stage objects on the platform and carry several a trip (False: one at a time, in hand).
-    use_platform: bool = True
+    # Off by default: in a random house (houses --seed 0, house_s0_001) a staged 0.12 m box
+    # was found fallen out of its pocket at the first unstage, and the two unstages after it
+    # had no arm motion (the arm's start in slot 0's keep-out), so three objects stayed on the
+    # platform; house_2022 placed 5 of 5 with it in 575 s (649 s without).
+    use_platform: bool = False
 
 
 @dc.dataclass
@@ -193,12 +201,18 @@ class Manipulation:
     # -- find_tables ----------------------------------------------------------------------
 
     def find_tables(self, t, r, tools, mission):
+        # The course's three tables; two do for the easy table's mission (the target and the
+        # source), if the map shows only two (a rim seen too little to tell it from clutter).
         try:
             self.tables = find_tables(r.grid)
         except TableDetectionError as e:
-            self.failure = f"no three tables on the map: {e}"
-            self._note(t, self.failure)
-            return "no_tables"
+            try:
+                self.tables = find_tables(r.grid, count=MIN_TABLES)
+            except TableDetectionError:
+                self.failure = f"no three tables on the map: {e}"
+                self._note(t, self.failure)
+                return "no_tables"
+            self._note(t, f"only {len(self.tables)} tables on the map ({e}): inspecting those")
         where = ", ".join(f"({s.center_xy[0]:.2f}, {s.center_xy[1]:.2f})" for s in self.tables)
         self._note(t, f"tables found at {where}")
         self._todo = list(range(len(self.tables)))
