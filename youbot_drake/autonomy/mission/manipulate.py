@@ -326,15 +326,13 @@ class Manipulation:
         table = self.tables[self.source]
         if s.max_objects is not None and self.placed + len(self.staged) >= s.max_objects:
             return None
-        if self._spots is not None and self._next_spot >= len(self._spots):
-            left = sum(o is not None and i not in self.given_up for i, o in enumerate(self.objects))
-            if left:
-                self._note(t, f"no place spot left on the target table: {left} objects stay on the source table")
-                for i, o in enumerate(self.objects):
-                    if o is not None and i not in self.given_up:
-                        self._give_up(i, "no place spot left on the target table")
-            return None
         left = self._left(s)
+        if self._spots is not None and self._next_spot >= len(self._spots):
+            if left:
+                self._note(t, f"no place spot left on the target table: {len(left)} objects stay on the source table")
+                for i in left:
+                    self._give_up(i, "no place spot left on the target table")
+            return None
         passable = passable_floor(r.grid)
         for i in sorted(left, key=lambda i: np.linalg.norm(self.objects[i].center_xyz[:2] - r.pose[:2])):
             obj = self.objects[i]
