@@ -111,6 +111,11 @@ def label_image(text: str) -> Image.Image:
     return image
 
 
+def on_floor(x: float, y: float, yaw: float, z: float = 0.0) -> RigidTransform:
+    """A planar pose (m, rad) at height z, as Meshcat's transform."""
+    return RigidTransform(RotationMatrix.MakeZRotation(yaw), [x, y, z])
+
+
 def thin(points: np.ndarray, k: int) -> np.ndarray:
     """At most k of the rows of points, evenly spread."""
     if len(points) <= k:
@@ -203,7 +208,7 @@ class AutonomyOverlay(LeafSystem):
         self._layers = {name: Layer(meshcat, name, recording) for name in LAYERS}
         if map_in_world is not None:
             x, y, yaw = map_in_world
-            X_WM = RigidTransform(RotationMatrix.MakeZRotation(yaw), [x, y, 0.0])
+            X_WM = on_floor(x, y, yaw)
             for name in LAYERS:
                 if name not in WORLD_FRAME_LAYERS:
                     meshcat.SetTransform(self._layers[name].path, X_WM)
@@ -278,7 +283,7 @@ class AutonomyOverlay(LeafSystem):
                 continue
             x, y, yaw = self._eval(port, context)
             if np.all(np.isfinite([x, y, yaw])):
-                X = RigidTransform(RotationMatrix.MakeZRotation(yaw), [x, y, 0.0])
+                X = on_floor(x, y, yaw)
                 # Live too while recording (a replay's recording leaves the live view alone).
                 self._meshcat.SetTransform(f"{ROOT}/{name}/marker", X)
                 if self._recording:
@@ -360,7 +365,7 @@ class AutonomyOverlay(LeafSystem):
         for i, (shape, x, y, z, height, along, across, yaw) in enumerate(objects):
             shape = Cylinder(along / 2, height) if shape == "cylinder" else Box(along, across, height)
             self._meshcat.SetObject(f"{path}/object{i}", shape, rgba)
-            self._meshcat.SetTransform(f"{path}/object{i}", RigidTransform(RotationMatrix.MakeZRotation(yaw), [x, y, z]))
+            self._meshcat.SetTransform(f"{path}/object{i}", on_floor(x, y, yaw, z))
 
     def _show_phase(self, t: float, phase: str) -> None:
         """The phase as a label on the floor south of the map, and as a button's label (a
