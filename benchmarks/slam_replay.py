@@ -3,13 +3,16 @@ them as often as needed.
 
     python -m benchmarks.slam_replay record --scenario house_2022 --localization gps --out FILE.npz
     python -m benchmarks.slam_replay replay FILE.npz
+    python -m benchmarks.slam_replay mapper FILE.npz --scenario house_2022 [--interleave 1 2 3]
 
 `record` drives an exploration (by default with GPS, so the path does not depend on the SLAM
 being tuned) and logs, every control period, what 1.iv lets the robot read (odometry.pose and the
 lidar) beside the true pose. `replay` runs estimation.slam.Slam on the readings and prints the
 pose error (in the world, through the true start pose), the loop closures, and the core's time
 per period. The estimate does not steer the recorded run: a replay measures the estimator on
-a fixed path, not the whole loop.
+a fixed path, not the whole loop. `mapper` draws the recorded scans at the true poses (a GPS
+recording: the world frame) with each MapperSettings.ray_interleave given, and prints the map's
+coverage, precision and recall against the true map, and the drawing's time per period.
 """
 
 import argparse
@@ -88,6 +91,34 @@ def replay(path: str, settings=None, quiet: bool = False) -> dict:
     return out
 
 
+def mapper(path: str, scenario_name: str, interleaves=(1, 2, 3)) -> dict:
+    from youbot_drake.autonomy.mapping.mapper import MapperSettings, sensor_pose
+    from youbot_drake.autonomy.mapping.occupancy_grid import OccupancyGrid
+    from youbot_drake.evaluation.true_map import map_quality, true_map
+    from youbot_drake.station.scenario import load_scenario
+
+    d = np.load(path)
+    truth_map = true_map(load_scenario(scenario_name))
+    angles = d["hokuyo_angles"][:, -1]
+    truth, ranges, hit = d["ground_truth_youbot_pose"], d["hokuyo_ranges"], d["hokuyo_hit"] > 0.5
+    s = MapperSettings()
+    out = {}
+    for k in interleaves:
+        grid, ticks = OccupancyGrid(s.grid), []
+        for i in range(1, truth.shape[1]):  # as the Mapper does (readings of column i: true pose i - 1)
+            first = (i - 1) % k
+            start = time.perf_counter()
+            grid.update_scan(sensor_pose(truth[:, i - 1]), angles[first::k], ranges[first::k, i], hit[first::k, i],
+                             s.max_range_m)
+            grid.clear_disc(truth[:2, i - 1], s.footprint_radius_m)
+            ticks.append(time.perf_counter() - start)
+        quality = map_quality(truth_map, grid.free(), grid.occupied())
+        out[k] = {**{key: round(v, 4) for key, v in quality.items() if isinstance(v, float)},
+                  "tick_ms_median": round(float(np.median(ticks) * 1e3), 3)}
+        print(f"ray_interleave {k}: {out[k]}")
+    return out
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="what", required=True)
@@ -99,9 +130,15 @@ def main(argv=None):
     r.add_argument("--out", required=True)
     p = sub.add_parser("replay")
     p.add_argument("file")
+    m = sub.add_parser("mapper")
+    m.add_argument("file")
+    m.add_argument("--scenario", default="house_2022")
+    m.add_argument("--interleave", type=int, nargs="+", default=[1, 2, 3])
     args = parser.parse_args(argv)
     if args.what == "record":
         record(args.scenario, args.localization, args.out, args.max_sim_time, args.seed)
+    elif args.what == "mapper":
+        mapper(args.file, args.scenario, args.interleave)
     else:
         replay(args.file)
 

@@ -3,6 +3,7 @@ inputs, the estimate on `pose` and `covariance`, a Simulator of the mapper advan
 and the `grid` output read back."""
 
 import numpy as np
+import pytest
 from pydrake.systems.analysis import Simulator
 
 from youbot_drake import ticks
@@ -29,8 +30,8 @@ def wall_scan(pose=POSE):
 
 
 class Bench:
-    def __init__(self, covariance=SHARP, pose=POSE):
-        self.mapper = Mapper(PERIOD)
+    def __init__(self, covariance=SHARP, pose=POSE, settings=MapperSettings()):
+        self.mapper = Mapper(PERIOD, settings=settings)
         self.simulator = Simulator(self.mapper)
         self.context = self.simulator.get_mutable_context()
         ranges, self.hits = wall_scan()
@@ -84,6 +85,29 @@ def test_the_scan_draws_the_wall_occupied_and_the_floor_before_it_free():
     # Behind the robot (the lidar's blind side) only the footprint is cleared, the robot stands on it.
     assert free[cells(grid, [POSE[:2]])].all()
     assert unknown[cells(grid, [POSE[:2] - [0.8, 0.0]])].all()
+
+
+def test_interleaved_periods_draw_every_other_ray_in_turn():
+    settings = MapperSettings(ray_interleave=2)
+    bench = Bench(settings=settings)
+    ranges, _ = wall_scan()
+    expected = OccupancyGrid(settings.grid)
+    drawn = []
+    for k, first in enumerate((0, 1)):  # the even rays, then the odd ones
+        bench.advance_past_tick(k)
+        expected.update_scan(sensor_pose(POSE), ANGLES[first::2], ranges[first::2], np.ones(NUM_RAYS // 2),
+                             settings.max_range_m)
+        expected.clear_disc(POSE[:2], settings.footprint_radius_m)
+        drawn.append(bench.grid().logodds.copy())
+        np.testing.assert_array_equal(drawn[-1], expected.logodds)
+    every_ray = Bench()
+    every_ray.advance_past_tick(0)
+    assert not np.array_equal(every_ray.grid().logodds, drawn[0])  # half the rays drew less
+
+
+def test_a_ray_interleave_below_one_is_refused():
+    with pytest.raises(ValueError, match="ray_interleave"):
+        Mapper(PERIOD, settings=MapperSettings(ray_interleave=0))
 
 
 def test_no_scan_is_drawn_while_the_estimate_is_wide_or_missing():

@@ -17,7 +17,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from youbot_drake.autonomy.estimation.beacons import BeaconPoseEstimator, ScanMatchingSettings
 from youbot_drake.autonomy.estimation.gps import GpsPoseEstimator
-from youbot_drake.autonomy.estimation.slam import SlamPoseEstimator, slam_grid_settings
+from youbot_drake.autonomy.estimation.slam import SLAM_RAY_INTERLEAVE, SlamPoseEstimator, slam_grid_settings
 from youbot_drake.autonomy.manipulation.grasp_controller import GraspController, GraspSettings
 from youbot_drake.autonomy.manipulation.kinematics import YoubotKinematics
 from youbot_drake.autonomy.mapping.mapper import Mapper, MapperSettings
@@ -90,6 +90,8 @@ def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = M
         center_xy = (0.0, 0.0)
         if mapper.grid.size_m < slam_grid_settings().size_m:
             mapper = dc.replace(mapper, grid=dc.replace(mapper.grid, size_m=slam_grid_settings().size_m))
+    if slam:
+        mapper = dc.replace(mapper, ray_interleave=SLAM_RAY_INTERLEAVE)
     mapping = builder.AddNamedSystem("mapper", Mapper(period_s, center_xy, mapper, initial_grid=initial_grid,
                                                       keyframes=slam))
     tools = None

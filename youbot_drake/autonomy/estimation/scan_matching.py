@@ -173,13 +173,20 @@ class LikelihoodField:
         face through it (..., 2), a unit vector, or (0, 0) where no straight face passes (a
         corner, a lone cell). Points off the grid are unexplained. For point-to-line refinement."""
         xy = np.asarray(xy, dtype=float)
+        px, py, tx, ty = self.surface_components(xy[..., 0], xy[..., 1])
+        return np.stack([px, py], axis=-1), np.stack([tx, ty], axis=-1)
+
+    def surface_components(self, x, y) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """`surface` of the points (x, y) given as two arrays (m): the hit point's x and y and the
+        face's direction's x and y, four float arrays of x's shape (the refinement's form)."""
         n_rows, n_cols = self.shape
-        col = np.clip(np.floor((xy[..., 0] - self.lower_left_xy[0]) / self.resolution_m), -1, n_cols)
-        row = np.clip(np.floor((xy[..., 1] - self.lower_left_xy[1]) / self.resolution_m), -1, n_rows)
+        col = np.floor((np.asarray(x, dtype=float) - self.lower_left_xy[0]) / self.resolution_m)
+        row = np.floor((np.asarray(y, dtype=float) - self.lower_left_xy[1]) / self.resolution_m)
+        np.clip(col, -1, n_cols, out=col)
+        np.clip(row, -1, n_rows, out=row)
         index = (row.astype(np.intp) + 1) * (n_cols + 2) + (col.astype(np.intp) + 1)
-        points = np.stack([self._surface_x[index], self._surface_y[index]], axis=-1).astype(float)
-        tangents = np.stack([self._tangent_x[index], self._tangent_y[index]], axis=-1).astype(float)
-        return points, tangents
+        return (self._surface_x[index].astype(float), self._surface_y[index].astype(float),
+                self._tangent_x[index].astype(float), self._tangent_y[index].astype(float))
 
     def lookup(self, xy, interpolation: str = "bilinear") -> np.ndarray:
         """The log-likelihood of endpoints at points xy (..., 2) m; shape (...), float32.

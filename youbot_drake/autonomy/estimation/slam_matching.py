@@ -176,33 +176,41 @@ def refine(field: LikelihoodField, pose, endpoints, settings: MatchSettings,
         return pose, information, inliers
     scale = (settings.effective_rays / k) / settings.residual_std_m**2
     damping = 1e-9 * np.eye(3)
+    # Per-endpoint arithmetic on x and y apart (1-D arrays): a tracking period runs this on
+    # about a hundred endpoints, where each numpy call's overhead outweighs its work.
+    ex, ey = np.ascontiguousarray(endpoints[:, 0], dtype=float), np.ascontiguousarray(endpoints[:, 1], dtype=float)
+    jac = np.empty((3, k))
     for iteration in range(settings.refine_iterations + 1):
         c, s_ = math.cos(pose[2]), math.sin(pose[2])
-        rotated = endpoints @ np.array([[c, s_], [-s_, c]])
-        world = pose[:2] + rotated
-        points, tangents = field.surface(world)
-        d = world - points
-        explained = points[:, 0] < FAR_M / 2
-        # Each endpoint's distance to its face, along the face's normal. Endpoints where no
+        rx, ry = c * ex - s_ * ey, s_ * ex + c * ey  # the endpoints rotated into the map
+        wx, wy = rx + pose[0], ry + pose[1]
+        px, py, tx, ty = field.surface_components(wx, wy)
+        explained = px < FAR_M / 2
+        # Each endpoint's distance to its face, along the face's normal (-ty, tx). Endpoints where no
         # straight face passes (a corner, a lone cell, a wall's last mapped cell) are left out: a
         # point-to-point pull towards the last mapped cell of a wall the robot drives along,
         # whose continuation is not mapped yet, held the pose back a centimetre a period
         # (house_2022 replay, seed 0: 60 cm behind in 3 s along a corridor).
-        normals = np.column_stack([-tangents[:, 1], tangents[:, 0]])
-        straight = (tangents[:, 0] != 0) | (tangents[:, 1] != 0)
-        residual = np.einsum("ij,ij->i", normals, d)
+        straight = (tx != 0) | (ty != 0)
+        residual = tx * (wy - py) - ty * (wx - px)
         abs_r = np.abs(residual)
-        usable = explained & straight & (abs_r < settings.max_residual_m)
-        inliers = float(np.mean(explained & straight & (abs_r < 2 * settings.residual_std_m)))
-        # d world / d yaw = (-rotated_y, rotated_x)
-        jac = np.column_stack([normals, normals[:, 1] * rotated[:, 0] - normals[:, 0] * rotated[:, 1]])
-        weight = np.where(usable, np.minimum(1.0, settings.huber_m / np.maximum(abs_r, 1e-12)), 0.0)
-        weighted = jac * weight[:, None]
-        information = (weighted.T @ jac) * scale
-        if iteration == settings.refine_iterations or np.count_nonzero(usable) < 3:
+        ok = explained & straight
+        usable = ok & (abs_r < settings.max_residual_m)
+        n_usable = np.count_nonzero(usable)
+        inliers = np.count_nonzero(ok & (abs_r < 2 * settings.residual_std_m)) / k
+        # The Jacobian's rows: the normal, and d residual / d yaw (d world / d yaw = (-ry, rx)).
+        np.negative(ty, out=jac[0])
+        jac[1] = tx
+        np.multiply(tx, rx, out=jac[2])
+        jac[2] += ty * ry
+        weight = np.minimum(1.0, settings.huber_m / np.maximum(abs_r, 1e-12))
+        weight[~usable] = 0.0
+        weighted = jac * weight
+        information = (weighted @ jac.T) * scale
+        if iteration == settings.refine_iterations or n_usable < 3:
             break
         # The scan's normal equations with the prior's beside them.
-        g = (weighted.T @ residual) * scale
+        g = (weighted @ residual) * scale
         offset = pose - guess
         offset[2] = math.remainder(offset[2], 2 * math.pi)
         # A small damping keeps a direction neither sees (a corridor's length) in place.

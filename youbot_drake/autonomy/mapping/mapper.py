@@ -22,6 +22,11 @@ class MapperSettings:
     # No scan is drawn while the estimate's position standard deviation (m) is above this:
     # a scan at a wrong pose would draw walls where there are none.
     max_position_std_m: float = 0.15
+    # Each period draws every ray_interleave-th ray of its scan, starting one ray further on each
+    # period, so that ray_interleave periods draw every ray once (1: every ray, every period).
+    # The course's 512 rays are a few millimetres apart near the robot, where consecutive
+    # scans overlap all but a centimetre or two; the scan's drawing is most of the mapper's tick.
+    ray_interleave: int = 1
 
 
 def sensor_pose(base_pose) -> np.ndarray:
@@ -32,7 +37,8 @@ def sensor_pose(base_pose) -> np.ndarray:
 class Mapper(LeafSystem):
     """Inputs `pose` [x, y, yaw], `covariance` [9] and the lidar's `hokuyo.ranges`,
     `hokuyo.angles`, `hokuyo.hit`. Output `grid` (an OccupancyGrid, centred at `center_xy`),
-    updated every control period while the estimate is sharp enough. `initial_grid` (say, a
+    updated every control period while the estimate is sharp enough (with the settings'
+    ray_interleave k > 1, from every k-th ray of the scan in turn). `initial_grid` (say, a
     map saved by an earlier run) is the map it starts from, instead of an unknown one.
     With `keyframes` (SLAM, 1.iv), an input `keyframes` (estimation.slam.KeyframeMap): when its
     version changes (the keyframes' poses were corrected), the grid is drawn afresh from the
@@ -41,6 +47,8 @@ class Mapper(LeafSystem):
     def __init__(self, period_s: float, center_xy=(0.0, 0.0), settings: MapperSettings = MapperSettings(),
                  num_rays: int = 512, initial_grid: OccupancyGrid | None = None, keyframes: bool = False):
         super().__init__()
+        if not (isinstance(settings.ray_interleave, int) and settings.ray_interleave >= 1):
+            raise ValueError(f"mapper settings.ray_interleave: expected a whole number >= 1, got {settings.ray_interleave!r}")
         self._settings = settings
         self._pose = self.DeclareVectorInputPort("pose", 3)
         self._covariance = self.DeclareVectorInputPort("covariance", 9)
@@ -54,6 +62,7 @@ class Mapper(LeafSystem):
         if keyframes:
             self._keyframes = self.DeclareAbstractInputPort("keyframes", AbstractValue.Make(object()))
             self._version = self.DeclareDiscreteState(1)  # the keyframes' version the grid was drawn from
+        self._period = self.DeclareDiscreteState(1)  # periods drawn so far (for ray_interleave)
         self._timer = ticks.TickTimer(self)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, ticks.MAPPER_S, self._update)
         # A copy of the state, which is cheap: grids share their cells until one of them writes.
@@ -67,8 +76,14 @@ class Mapper(LeafSystem):
         if (np.all(np.isfinite(pose))
                 and position_std(self._covariance.Eval(context)) <= self._settings.max_position_std_m):
             grid = state.get_mutable_abstract_state(self._grid).get_value()
-            grid.update_scan(sensor_pose(pose), self._angles.Eval(context), self._ranges.Eval(context),
-                             self._hit.Eval(context) > 0.5, self._settings.max_range_m)
+            angles, ranges, hit = self._angles.Eval(context), self._ranges.Eval(context), self._hit.Eval(context) > 0.5
+            k = self._settings.ray_interleave
+            if k > 1:
+                periods = state.get_mutable_discrete_state(self._period)
+                first = int(periods.GetAtIndex(0)) % k
+                periods.SetAtIndex(0, periods.GetAtIndex(0) + 1)
+                angles, ranges, hit = angles[first::k], ranges[first::k], hit[first::k]
+            grid.update_scan(sensor_pose(pose), angles, ranges, hit, self._settings.max_range_m)
             grid.clear_disc(pose[:2], self._settings.footprint_radius_m)
         # Every tick, drawn or not, so the run's tick times add up the same tick's stages.
         self._timer.record(state, start)
