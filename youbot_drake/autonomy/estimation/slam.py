@@ -59,10 +59,11 @@ from youbot_drake.planar import compose, relative
 # The course's house is 15 x 15 m; centred on a start anywhere in it, the map must reach 15 m
 # each way (GridSettings.size_m), plus the lidar's range past a wall seen from a doorway.
 SLAM_GRID_SIZE_M = 2 * 15.0 + 2.0
-# The mapper's MapperSettings.ray_interleave in 1.iv: half the rays a period. The SLAM
-# estimator's tracking shares the control tick with the mapper, whose scan is most of it; drawn
-# at true poses (house_2022, seed 0), every ray and half a period's gave the same coverage,
-# precision and recall (benchmarks/slam_replay.py mapper).
+# The mapper's MapperSettings.ray_interleave in 1.iv: every other ray a period, in turn. The
+# SLAM estimator's tracking shares the control tick with the mapper, whose scan drawing is most
+# of it. Drawn at the true poses of a recorded run (house_2022, seed 0), every ray and every
+# other ray gave the same coverage, precision and recall (benchmarks/slam_replay.py mapper);
+# the mapper's CPU time a tick fell from 1.46 to 1.16 ms in a whole run (seed 1).
 SLAM_RAY_INTERLEAVE = 2
 
 
