@@ -48,7 +48,8 @@ class Mapper(LeafSystem):
                  num_rays: int = 512, initial_grid: OccupancyGrid | None = None, keyframes: bool = False):
         super().__init__()
         if not (isinstance(settings.ray_interleave, int) and settings.ray_interleave >= 1):
-            raise ValueError(f"mapper settings.ray_interleave: expected a whole number >= 1, got {settings.ray_interleave!r}")
+            raise ValueError("mapper settings.ray_interleave: expected a whole number >= 1, "
+                             f"got {settings.ray_interleave!r}")
         self._settings = settings
         self._pose = self.DeclareVectorInputPort("pose", 3)
         self._covariance = self.DeclareVectorInputPort("covariance", 9)
