@@ -191,3 +191,20 @@ def test_walls_alone_hold_no_table(house_2022):
     assert table_sightings(grid) == []
     with pytest.raises(TableDetectionError, match="found 0"):
         find_tables(grid, count=1)
+
+
+def test_a_table_nearer_a_wall_than_the_join_gap_is_found():
+    """A room's wall, and a full ring whose rim is 0.16 m from the wall's face (as the target
+    table of a random house): joined to the wall across the gap, the rim is part of a group
+    far too long for a table; grouped again with a smaller join, it stands apart."""
+    grid = OccupancyGrid(GridSettings(size_m=6.0))
+    rows, cols = np.indices(grid.shape)
+    xy = grid.cell_to_world(np.stack([rows, cols], axis=-1))
+    center = np.array([0.05 + 0.16 + RADIUS, 0.3])  # the wall's face at x = 0.05
+    grid.logodds[np.hypot(*(xy - center).transpose(2, 0, 1)) > RADIUS] = grid.settings.min_logodds
+    mark(grid, wall_points((0.0, 0.0), 90.0, 5.0))
+    mark(grid, wall_points((-1.2, 1.0), 0.0, 2.4))  # a room's corner: the wall goes on
+    mark(grid, rim_points(center))
+    (sighting,) = find_tables(grid, count=1)
+    assert np.hypot(*(sighting.center_xy - center)) <= TOLERANCE_M and sighting.arc_deg == 360.0
+    assert len(table_sightings(grid)) == 1

@@ -10,7 +10,11 @@ The steps (`find_tables`):
    cells dilated by half of `join_gap_m`, so a rim broken by a gap up to that size (an unseen or
    noisy stretch) stays one group;
 2. keep the groups whose bounding box fits the table's disc (plus the join and a cell): walls and
-   wall corners longer than a table go here;
+   wall corners longer than a table go here. A group too large for a table is grouped again
+   with a join one cell smaller, down to none (plain 8-connected cells), and its table-sized
+   parts are kept: a table standing nearer a wall than the join (the course puts the target
+   table anywhere, 0.16 m from a wall in a random house) is joined to the wall at the full
+   join but stands apart at a smaller one;
 3. fit a circle to each group's cells: the algebraic (Kasa) circle, refined by geometric least
    squares with a robust loss (scipy.optimize.least_squares, soft-L1 at one cell), once with the
    radius free and once with it fixed at the table's radius. The cells within `inlier_band_m` of
@@ -144,20 +148,12 @@ def _search(grid, diameter_m: float, search: TableSearch):
         raise ValueError(f"find_tables: diameter_m: expected a positive diameter in m, got {diameter_m}")
     res = grid.resolution_m
     radius = diameter_m / 2
-    occupied = grid.occupied()
     free = grid.free()
     points_xy = grid.hit_points()
     join = max(int(math.floor(search.join_gap_m / 2 / res)), 0)
-    joined = ndimage.binary_dilation(occupied, structure=_disc(join)) if join else occupied
-    labels = label(joined, connectivity=2)
-    labels[~occupied] = 0
     max_side = diameter_m + search.join_gap_m + 2 * res
     fits, rejected = [], Counter()
-    for region in regionprops(labels):
-        r0, c0, r1, c1 = region.bbox
-        if max(r1 - r0, c1 - c0) * res > max_side or region.area < search.min_cells:
-            continue
-        cells = region.coords
+    for cells in _table_sized_groups(grid.occupied(), join, max_side, res, search.min_cells):
         fit, why = _fit_table(points_xy[cells[:, 0], cells[:, 1]], radius, free, grid, search)
         if fit is None:
             rejected[why] += 1
@@ -167,6 +163,31 @@ def _search(grid, diameter_m: float, search: TableSearch):
     sightings = [TableSighting(np.array(f.center), float(f.radius), float(f.rms), int(f.inliers.sum()),
                                float(f.arc_deg)) for _, f in fits]
     return sorted(sightings, key=lambda s: (-s.arc_deg, s.fit_rms_m)), rejected
+
+
+def _table_sized_groups(occupied: np.ndarray, join_cells: int, max_side_m: float, resolution_m: float,
+                        min_cells: int):
+    """The (row, col) cells (k, 2) of each group of occupied cells whose bounding box is at most
+    max_side_m a side, with at least min_cells cells: groups joined across gaps of up to
+    2 join_cells cells (the cells dilated by a disc of join_cells); the cells of a larger group are
+    grouped again with a join one cell smaller, down to 0 (8-connected cells)."""
+    groups = []
+    left = occupied
+    for join in range(join_cells, -1, -1):
+        joined = ndimage.binary_dilation(left, structure=_disc(join)) if join else left
+        labels = label(joined, connectivity=2)
+        labels[~left] = 0
+        too_large = np.zeros_like(left)
+        for region in regionprops(labels):
+            r0, c0, r1, c1 = region.bbox
+            if max(r1 - r0, c1 - c0) * resolution_m > max_side_m:
+                too_large[region.coords[:, 0], region.coords[:, 1]] = True
+            elif region.area >= min_cells:
+                groups.append(region.coords)
+        left = too_large
+        if not left.any():
+            break
+    return groups
 
 
 def _merge_overlapping(fits, points_xy, radius, free, grid, search):
