@@ -219,13 +219,31 @@ def test_stage_lowers_opens_retreats_to_the_carry_pose_and_unstage_takes_it_back
     np.testing.assert_allclose(bench.arm, carry, atol=1e-9)
 
 
-def test_an_empty_slot_unstaged_is_a_miss(kin):
+def test_an_empty_slot_unstaged_is_a_miss_that_ends_in_the_carry_pose_so_the_next_slot_can_be_unstaged(kin):
     bench = Bench(kin)
-    bench.request(GraspRequest(1, "unstage", slot=0, object_height_m=0.1, object_width_m=0.05))
+    carry = carry_configuration(kin)
+    bench.request(GraspRequest(1, "stage", slot=0, object_height_m=0.12))  # the arm from rest to slot 0 and back
+    bench.until_state("staged")
+    bench.request(GraspRequest(2, "unstage", slot=0, object_height_m=0.12, object_width_m=0.05))
     bench.until_stage("close")
     bench.opening_m = 0.0
     bench.until_state("missed")
     assert bench.gripper == ym.GRIPPER_OPEN_M
+    # Backed out of the pocket and on to the carry pose: an arm left at slot 0's pocket would
+    # start the next slot's unstage inside slot 0's keep-out, and no motion could be planned.
+    np.testing.assert_allclose(bench.arm, carry, atol=1e-9)
+    bench.opening_m = ym.GRIPPER_OPEN_M
+    bench.request(GraspRequest(3, "unstage", slot=1, object_height_m=0.06, object_width_m=0.05))
+    bench.until_stage("close")
+    assert bench.status.state == "busy"
+
+
+@pytest.mark.parametrize("slot", SLOTS)
+def test_an_unstage_backs_out_through_the_tuck_clear_of_the_other_slots(plans, kin, slot):
+    _, unstage = plans[slot, 0.14]
+    np.testing.assert_allclose(unstage.retreat.start_q, unstage.approach.end_q, atol=1e-9)
+    np.testing.assert_allclose(unstage.retreat.end_q, carry_configuration(kin), atol=1e-9)
+    check_slots_clear(kin, unstage.retreat, slot, None)
 
 
 @pytest.mark.parametrize("changes, match", [

@@ -121,3 +121,37 @@ def test_a_stage_that_fails_carries_the_object_and_a_missed_pick_with_objects_st
     assert pick(scene, 1, "missed") == "missed"
     assert scene.request.kind == "pick"  # no rest request: the rest pose's gripper is under the middle slot
     assert math.isfinite(scene.request.object_width_m)
+
+
+def unstage(scene, outcome, message=""):
+    """One unstage: the request's slot, and the handler's event once the controller answers."""
+    assert scene.call("unstage") is None and scene.request.kind == "unstage"
+    slot = scene.request.slot
+    scene.answer(outcome, message)
+    return slot, scene.call("unstage")
+
+
+def test_an_unstage_with_no_arm_motion_keeps_the_object_tries_the_others_first_then_again():
+    scene = Scene([box(0.0), box(0.1), box(0.2)])
+    scene.m.staged = {0: 0, 1: 1}
+    assert unstage(scene, "failed", "no arm motion for the unstage") == (0, None)
+    assert scene.m.staged == {0: 0, 1: 1} and 0 not in scene.m.given_up  # still in its slot
+    assert unstage(scene, "held") == (1, "unstaged")  # the other slot first
+    assert scene.m.staged == {0: 0} and scene.m._object == 1
+    scene.m._object = None
+    assert unstage(scene, "held") == (0, "unstaged")  # then the first again
+    assert scene.m.staged == {} and scene.m.left_on_platform == {}
+
+
+def test_an_object_no_unstage_can_take_out_stays_on_the_platform_and_the_log_says_so():
+    scene = Scene([box(0.0), box(0.1), box(0.2)])
+    scene.m.staged = {2: 0}
+    for _ in range(scene.tools.settings.max_attempts):
+        assert unstage(scene, "failed", "no arm motion for the unstage") == (2, None)
+    assert scene.call("unstage") == "emptied"
+    assert scene.m.staged == {} and scene.m.left_on_platform == {2: 0}
+    assert "left on the platform" in scene.m.given_up[0]
+    assert any("stays on the platform in slot 2" in message for _, message in scene.m.log)
+    # Its slot is not free for the next object, and the arm does not go to rest over it.
+    assert pick(scene, 1) == "to_platform"
+    assert scene.call("stage") is None and scene.request.slot == 0

@@ -164,10 +164,19 @@ def plan_unstage(kin: YoubotKinematics, slot: int, object_height_m: float, start
                  timing: MotionTiming = MotionTiming(), moves: PlatformMoves = PlatformMoves()) -> PickPlan:
     """Taking the object staged in platform slot `slot` (`object_height_m` tall) out of its
     pocket, from the arm's current angles `start_q`: a PickPlan (to_pre_grasp, approach, lift,
-    to_carry; retreat after a missed grasp), the tip closing where plan_pick closes on an
-    object standing on a table at the pocket's floor. Raises as plan_stage does."""
+    to_carry; after a missed grasp, retreat: the approach backwards, then through the tuck to
+    the carry pose), the tip closing where plan_pick closes on an object standing on a table
+    at the pocket's floor. Raises as plan_stage does."""
     center_W, floor_z, yaw = _slot_target(kin, slot, object_height_m)
     plan = plan_pick(kin, BASE_AT_ORIGIN, center_W, yaw, floor_z, start_q, moves.grasp(grasp), carry, timing)
+    # After a miss the arm goes on from the pre-grasp through the tuck to the carry pose: an
+    # arm left at the pocket would start the next motion inside its keep-out.
+    q_pre = plan.retreat.end_q
+    back_path = joint_path([q_pre, tuck_configuration(kin, q_pre[0], carry, grasp),
+                            carry_configuration(kin, carry, grasp)], timing)
+    back = ArmMotion.joined("retreat", [plan.retreat.arm, *back_path], plan.retreat.start_q,
+                            ym.GRIPPER_OPEN_M, timing)
+    plan = dc.replace(plan, retreat=back)
     hang = float(plan.grasp_tip_W[2] - floor_z)
     for motion, below in ((plan.to_pre_grasp, None), (plan.approach, None), (plan.retreat, None),
                           (plan.lift, hang), (plan.to_carry, hang)):

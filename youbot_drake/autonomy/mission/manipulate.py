@@ -38,8 +38,11 @@ The phases, in order (transitions.py has the table):
   next one. When no spot is left the object in hand goes back where it was picked from on the
   source table, the log says so, and the mission ends there (the robot never ends holding an
   object it could put down).
-The arm goes to rest only while the platform is empty (the rest pose's gripper hangs under
-the middle slot: models/youbot/youbot.sdf).
+An unstage that makes no arm motion leaves the object in its slot: the other slots are
+unstaged first and it is tried again, up to `max_attempts` times; then it stays on the
+platform (`left_on_platform`) and the log says so. The arm goes to rest only while the
+platform is empty (the rest pose's gripper hangs under the middle slot:
+models/youbot/youbot.sdf).
 """
 
 import dataclasses as dc
@@ -138,6 +141,8 @@ class Manipulation:
         self._undock_xy = None    # where to back out to from the pose the base is docked at
         self._resting = None      # the arm's rest request while the base drives on (Grasp)
         self.staged = {}          # platform slot -> index of the object standing in it
+        self.unstage_failures = {}  # platform slot -> unstages of it that made no arm motion
+        self.left_on_platform = {}  # platform slot -> object that could not be unstaged: it stays there
         self._slot = None         # the slot being staged into or unstaged from
 
     # -- helpers --------------------------------------------------------------------------
@@ -412,7 +417,7 @@ class Manipulation:
         self.grasp_failures.append((float(t), self._object, f"{outcome.state}: {outcome.message}"))
         if self.attempts[self._object] >= tools.settings.max_attempts:
             self._give_up(self._object, f"{self.attempts[self._object]} grasps missed")
-        if not self.staged:
+        if not self.staged and not self.left_on_platform:
             self._to_rest(mission)  # from where the miss left the arm
         return "missed"
 
@@ -424,7 +429,7 @@ class Manipulation:
         obj = self.objects[self._object]
         if not s.use_platform or obj.height_m > ym.PLATFORM_MAX_OBJECT_HEIGHT_M + 0.01:
             return None
-        free = [k for k in range(len(ym.PLATFORM_SLOTS_B)) if k not in self.staged]
+        free = [k for k in range(len(ym.PLATFORM_SLOTS_B)) if k not in self.staged and k not in self.left_on_platform]
         others = [i for i in self._left(s) if i != self._object]
         room = s.max_objects is None or self.placed + len(self.staged) + 1 < s.max_objects
         return free[0] if free and others and room else None
@@ -456,17 +461,31 @@ class Manipulation:
 
     def unstage(self, t, r, tools, mission):
         if self._step is None:
+            tries = tools.settings.max_attempts
+            for slot in [k for k in self.staged if self.unstage_failures.get(k, 0) >= tries]:
+                # Still standing in its slot, but no arm motion takes it out: it stays on the
+                # robot, and the log and the object's record say so.
+                i = self.staged.pop(slot)
+                self.left_on_platform[slot] = i
+                self._note(t, f"object {i} stays on the platform in slot {slot}: {tries} unstages made no arm motion")
+                self._give_up(i, "left on the platform: no arm motion to unstage it")
             if not self.staged:
                 return "emptied"
-            self._slot = min(self.staged)
+            # The slot tried least often first: after one that made no arm motion, the others
+            # are tried before it again (each ends in the carry pose, so the next try starts there).
+            self._slot = min(self.staged, key=lambda k: (self.unstage_failures.get(k, 0), k))
             self._object = self.staged[self._slot]
             self._step = self._platform_request("unstage", mission, self._object)
         outcome = self._grasped(r)
         if outcome is None:
             return None
         self._step = None
-        del self.staged[self._slot]
         self._note(t, f"object {self._object} from platform slot {self._slot}: {outcome.message}")
+        if outcome.state == "failed":  # no arm motion: the object is still in its slot
+            self.unstage_failures[self._slot] = self.unstage_failures.get(self._slot, 0) + 1
+            self._object = None
+            return None
+        del self.staged[self._slot]
         if outcome.state == "held":
             return "unstaged"
         self._give_up(self._object, "not in its platform slot when unstaged")
@@ -575,5 +594,6 @@ class Manipulation:
         self._place = None
         if self.staged:
             return "placed_more"
-        self._to_rest(mission)
+        if not self.left_on_platform:
+            self._to_rest(mission)
         return "placed"
