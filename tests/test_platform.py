@@ -72,10 +72,10 @@ def test_each_pocket_is_a_floor_at_the_slot_and_a_low_rim_around_it(house):
                 continue
             assert low[2] == pytest.approx(0.0, abs=1e-9) and high[2] == pytest.approx(ym.PLATFORM_RIM_HEIGHT_M)
             axis = 0 if side in ("front", "back") else 1
-            inner.append(min(abs(low[axis]), abs(high[axis])))
-        np.testing.assert_allclose(inner, ym.PLATFORM_POCKET_INSIDE_M / 2, atol=1e-9)
+            inner.append(min(abs(low[axis]), abs(high[axis])) * 2)
+        np.testing.assert_allclose(inner, np.repeat(ym.PLATFORM_POCKET_INSIDE_XY_M, 2), atol=1e-9)
         # Inside the chassis' outline, seen from above.
-        corners = np.array([[sx, sy] for sx in (-1, 1) for sy in (-1, 1)]) * (ym.PLATFORM_POCKET_INSIDE_M / 2 + 0.005)
+        corners = np.array([[sx, sy] for sx in (-1, 1) for sy in (-1, 1)]) * (np.array(ym.PLATFORM_POCKET_INSIDE_XY_M) / 2 + 0.005)
         c, s = math.cos(yaw), math.sin(yaw)
         xy = corners @ np.array([[c, s], [-s, c]]) + [x, y]
         assert np.all(np.abs(xy[:, 0]) <= ym.CHASSIS_HALF_LENGTH_M) and np.all(np.abs(xy[:, 1]) <= ym.CHASSIS_HALF_WIDTH_M)
@@ -350,9 +350,15 @@ def test_staged_objects_stay_within_5_mm_of_their_slots_through_a_drive_at_the_c
 
 
 @pytest.mark.slow
-def test_in_the_station_a_picked_object_is_staged_and_taken_back():
+@pytest.mark.parametrize("short_m", [0.0, 0.012])
+def test_in_the_station_a_picked_object_is_staged_and_taken_back(short_m):
     """house_2022, the robot beside table 1: the grasp controller picks redRectangle, stages it
-    in slot 0 and unstages it; the object stands upright in its pocket between the two."""
+    in slot 0 and unstages it; the object stands upright in its pocket between the two. With
+    `short_m`, the pick aims that far short of the object's centre along the approach (an
+    estimate's error): the object is held that far ahead of the tip, and so let go that far
+    out from the slot's centre, still on the pocket's floor, not on its rim."""
+    import dataclasses as dc
+
     from youbot_drake import scripted
     from youbot_drake.station.scenario import load_scenario
 
@@ -373,15 +379,21 @@ def test_in_the_station_a_picked_object_is_staged_and_taken_back():
             sim.advance_to(sim.time + scenario.control_period_s)
         return status.Eval(c)
 
-    assert run(scripted.pick_request(scenario, "redRectangle", base.as_array())).state == "held"
+    pick = scripted.pick_request(scenario, "redRectangle", base.as_array())
+    along = np.array([math.cos(pick.approach_yaw_rad), math.sin(pick.approach_yaw_rad), 0.0])
+    pick = dc.replace(pick, target_xyz=tuple(np.array(pick.target_xyz) - short_m * along))
+    assert run(pick).state == "held"
     staged = run(GraspRequest(2, "stage", slot=0, object_height_m=0.06))
     sim.advance_to(sim.time + 0.5)
     X_SO = slot.CalcPoseInWorld(sim.plant_context).inverse() @ body.EvalPoseInWorld(sim.plant_context)
     print(f"\nstaged {np.round((X_SO.translation() - [0, 0, 0.03]) * 1e3, 1).tolist()} mm from slot 0's centre")
     assert staged.state == "staged", staged
-    assert np.linalg.norm(X_SO.translation()[:2]) < 4e-3 and abs(X_SO.translation()[2] - 0.03) < 1e-3
+    # Out along the slot's x by the pick's error (the tip's own error: a few mm), centred across.
+    assert abs(X_SO.translation()[0] - short_m) < 4e-3 and abs(X_SO.translation()[1]) < 4e-3
+    assert abs(X_SO.translation()[2] - 0.03) < 1e-3
     assert X_SO.rotation().matrix()[2, 2] > math.cos(math.radians(1.0))
     unstaged = run(GraspRequest(3, "unstage", slot=0, object_height_m=0.06, object_width_m=0.05))
     assert unstaged.state == "held", unstaged
+    # Closed on at the slot's centre: held as far ahead of the tip as it stood out from it.
     in_tip = (tip.CalcPoseInWorld(sim.plant_context).inverse() @ body.EvalPoseInWorld(sim.plant_context)).translation()
-    assert np.linalg.norm(in_tip) < 0.01
+    assert np.linalg.norm(in_tip[:2]) < 0.01 and abs(in_tip[2] - X_SO.translation()[0]) < 0.01

@@ -74,14 +74,16 @@ FINGER_TRAVEL_M = 0.0375
 # angle rad), PLATFORM_FLOOR_Z_M above the base frame, the pocket turned to face the J0 axis, as
 # an object held in the side grasp is. The model's platform_slot_k frames agree
 # (tests/test_platform.py).
-PLATFORM_SLOTS_POLAR = ((0.34, math.radians(24.0)), (0.39, 0.0), (0.34, math.radians(-24.0)))
+PLATFORM_SLOTS_POLAR = ((0.34, math.radians(23.0)), (0.40, 0.0), (0.34, math.radians(-23.0)))
 PLATFORM_FLOOR_Z_M = 0.165
 # Each slot as (x m, y m, z m, yaw rad) in the base frame.
 PLATFORM_SLOTS_B = tuple((ARM_BASE_X_M + r * math.cos(a), r * math.sin(a), PLATFORM_FLOOR_Z_M, a)
                          for r, a in PLATFORM_SLOTS_POLAR)
-# The pocket inside (m, square) and its rim's height above the floor (m); its collision
-# geometries are named PLATFORM_SLOT_FRAMES[k] + "_floor", "_front", "_back", "_left", "_right".
-PLATFORM_POCKET_INSIDE_M = 0.062
+# The pocket inside (m) along the slot frame's x (the bearing from the J0 axis: the play for
+# the error along the grasp's approach) and across it (y: the fingers centre the object), and
+# its rim's height above the floor (m); its collision geometries are named
+# PLATFORM_SLOT_FRAMES[k] + "_floor", "_front", "_back", "_left", "_right".
+PLATFORM_POCKET_INSIDE_XY_M = (0.086, 0.062)
 PLATFORM_RIM_HEIGHT_M = 0.010
 PLATFORM_SLOT_FRAMES = tuple(f"platform_slot_{k}" for k in range(len(PLATFORM_SLOTS_B)))
 # The tallest object a slot is meant for (m): the course's objects are 0.06-0.14 m high.

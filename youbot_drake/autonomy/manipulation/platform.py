@@ -7,7 +7,7 @@ is `plan_place` into the slot's pocket, an unstage `plan_pick` out of it, each m
 base at the origin of the plans' world (so that world = base frame raised by
 ym.BASE_HEIGHT_M) and the approach along the slot's J0 bearing, with the straight moves
 shortened (`PlatformMoves`: the pocket's rim is only 0.01 m high). Their joint-space moves go
-through the tuck, 0.25 m out from the J0 axis: the pockets are 0.34-0.39 m out, so the arm turns
+through the tuck, 0.25 m out from the J0 axis: the pockets are 0.34-0.40 m out, so the arm turns
 about J0 clear of the objects staged in the other slots; `check_slots_clear` checks that
 every motion keeps the gripper and the object in hand out of the other pockets.
 
@@ -45,9 +45,9 @@ class PlatformMoves:
     (which is also how far back an unstage starts its approach); `lift_m`: up out of the
     pocket.
 
-    Each slot's keep-out (`check_slots_clear`), in its frame: the pocket's outline (0.036 m
-    from its centre) and `margin_m` around it, from under its floor plate (0.01 m thick) to
-    over the tallest object a slot holds, each by `margin_m` too."""
+    Each slot's keep-out (`check_slots_clear`), in its frame: the pocket's outline (its inside
+    and the rim's 5 mm walls) and `margin_m` around it, from under its floor plate (0.01 m
+    thick) to over the tallest object a slot holds, each by `margin_m` too."""
 
     approach_m: float = 0.05
     lower_m: float = 0.05
@@ -106,9 +106,9 @@ HELD_HALF_WIDTH_M = 0.025
 
 def _keep_out(moves: PlatformMoves):
     """A slot's keep-out box in its frame: (low, high) corners."""
-    half = ym.PLATFORM_POCKET_INSIDE_M / 2 + 0.005 + moves.margin_m  # the rim's 5 mm walls
-    low = np.array([-half, -half, -0.01 - moves.margin_m])
-    return low, np.array([half, half, ym.PLATFORM_MAX_OBJECT_HEIGHT_M + moves.margin_m])
+    half_x, half_y = (v / 2 + 0.005 + moves.margin_m for v in ym.PLATFORM_POCKET_INSIDE_XY_M)  # the rim's 5 mm walls
+    low = np.array([-half_x, -half_y, -0.01 - moves.margin_m])
+    return low, np.array([half_x, half_y, ym.PLATFORM_MAX_OBJECT_HEIGHT_M + moves.margin_m])
 
 
 def check_slots_clear(kin: YoubotKinematics, motion: ArmMotion, slot: int, hang_m: float | None,
