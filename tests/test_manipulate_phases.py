@@ -225,3 +225,25 @@ def test_two_tables_on_the_map_are_inspected_and_one_is_not_enough():
     m, event = _find_tables_on(grid)
     assert event == "tables_found" and len(m.tables) == 2 and m.failure is None
     assert any("only 2 tables" in message for _, message in m.log)
+
+
+def test_with_three_tables_one_spread_and_one_packed_the_third_is_the_target_unvisited():
+    m = Mission(manipulate=True).manipulation
+    m.tables = [SimpleNamespace(center_xy=np.array(xy)) for xy in ([0.0, 0.0], [3.0, 0.0], [0.0, 3.0])]
+    m._todo = [2, 1]
+    m.roles = {0: "packed"}
+    m._target_by_elimination(1.0)
+    assert m.target is None  # two tables unseen
+    m.roles[2], m._todo = "spread", [1]
+    m._target_by_elimination(2.0)
+    assert m.target == 1 and m._todo == []
+    assert "table 1 at (3.00, 0.00): the target, the only table not seen" in m.log[-1][1]
+    # Two seen spread: the third may be packed, or the target: it is looked at.
+    m = Mission(manipulate=True).manipulation
+    m.tables, m.roles, m._todo = [SimpleNamespace(center_xy=np.zeros(2))] * 3, {0: "spread", 2: "spread"}, [1]
+    m._target_by_elimination(1.0)
+    assert m.target is None and m._todo == [1]
+    # Two tables on the map: nothing to eliminate.
+    m.tables, m.roles = m.tables[:2], {0: "packed"}
+    m._target_by_elimination(1.0)
+    assert m.target is None

@@ -30,6 +30,8 @@ class Scene:
         self.m.objects = list(objects)
         self.tools = Tools(kinematics=None, settings=ManipulationSettings(**{"use_platform": True, **settings}))
         self.grasp = GraspStatus()
+        # No map here: fetch's choice is the test's (by default, nothing to drive to).
+        self.m._choose_object = lambda t, r, tools, besides=None: None
 
     def call(self, phase, t=1.0):
         r = Readings(np.array([0.0, 0.0, 0.0]), np.eye(3), None, PlannerStatus(0, "idle"), grasp=self.grasp)
@@ -91,7 +93,6 @@ def test_with_nothing_left_to_fetch_the_platform_is_unloaded():
     # The other one cannot be had after all (fetch chooses on the map: here, by hand): with
     # none left and an object on the platform, fetch unloads it.
     scene.m._give_up(1, "out of reach")
-    scene.m._choose_object = lambda t, r, tools: None
     assert scene.call("fetch") == "unload"
     assert scene.call("unstage") is None and scene.request.kind == "unstage"
     scene.answer("missed")  # not where it was staged: given up, nothing left to unstage
@@ -155,3 +156,59 @@ def test_an_object_no_unstage_can_take_out_stays_on_the_platform_and_the_log_say
     # Its slot is not free for the next object, and the arm does not go to rest over it.
     assert pick(scene, 1) == "to_platform"
     assert scene.call("stage") is None and scene.request.slot == 0
+
+
+def test_the_base_drives_on_to_the_next_object_while_the_arm_stages_the_one_in_hand():
+    scene = Scene([box(0.0), box(0.1), box(0.2)])
+    chosen = []
+
+    def choose(t, r, tools, besides=None):
+        chosen.append(besides)
+        return 2, (np.array([1.0, 2.0, 0.5]), np.array([1.0, 1.7]))
+
+    scene.m._choose_object = choose
+    assert pick(scene, 0) == "to_platform"
+    assert scene.call("stage") is None
+    assert scene.request.kind == "stage" and chosen == [0]  # the one in hand is not chosen
+    goal = scene.mission.goal
+    assert goal.kind == "pose" and np.allclose(goal.pose, [1.0, 2.0, 0.5])  # at once, with the stage
+    scene.answer("staged")
+    assert scene.call("stage") == "staged"
+    assert scene.m._object == 2 and scene.m._step.goal_id == goal.id  # fetch goes on with that drive
+    # A stage that fails: the object stays in hand, carried; the drive is dropped for carry's own.
+    scene = Scene([box(0.0), box(0.1), box(0.2)])
+    scene.m._choose_object = choose
+    assert pick(scene, 0) == "to_platform"
+    scene.call("stage")
+    scene.answer("failed", "no arm motion for the stage")
+    assert scene.call("stage") == "not_staged"
+    assert scene.m._object == 0 and scene.m._then is None
+
+
+def test_the_base_drives_on_to_the_next_spot_while_the_arm_unstages():
+    from youbot_drake.autonomy.mission.place_plan import PlaceSpot
+
+    scene = Scene([box(0.0), box(0.1), box(0.2)])
+    spots = [PlaceSpot(np.array([0.0, 0.3 * k]), 0.0, np.array([-0.7, 0.3 * k, 0.0]), np.array([-1.0, 0.3 * k]))
+             for k in range(3)]
+    scene.m._spots, scene.m._next_spot = spots, 1
+    scene.m.staged = {0: 0, 1: 1}
+    assert scene.call("unstage") is None
+    assert scene.request.kind == "unstage" and scene.request.slot == 0
+    goal = scene.mission.goal
+    assert goal.kind == "pose" and np.allclose(goal.pose, spots[1].base)
+    scene.answer("missed")  # not in its slot: the next one, the drive still under way
+    assert scene.call("unstage") is None
+    assert scene.call("unstage") is None and scene.request.slot == 1
+    assert scene.mission.goal.id == goal.id
+    scene.answer("held")
+    assert scene.call("unstage") == "unstaged"
+    assert scene.m._step.goal_id == goal.id and scene.m._place[2] == 1  # carry goes on to spot 1
+    # The last one missed: the spot is left for the next object and fetch drives on.
+    scene = Scene([box(0.0), box(0.1), box(0.2)])
+    scene.m._spots, scene.m._next_spot, scene.m.staged = spots, 1, {2: 0}
+    scene.call("unstage")
+    scene.answer("missed")
+    scene.call("unstage")
+    assert scene.call("unstage") == "emptied"
+    assert scene.m._next_spot == 1 and scene.m._place is None and scene.m._then is None

@@ -22,12 +22,12 @@ from youbot_drake.autonomy.manipulation.kinematics import IkFailure, YoubotKinem
 @dc.dataclass(frozen=True)
 class MotionTiming:
     """How fast the planned motions go. A joint-space move lasts its largest joint travel over
-    `joint_speed_rad_s` (its mean speed; a cubic peaks at 1.5 times that, well under the
-    arm's 1.57 rad/s), a straight line its length over `line_speed_m_s`; never shorter than
-    `min_duration_s`. Straight lines are solved by IK every `sample_s`."""
+    `joint_speed_rad_s` (its mean speed; a cubic peaks at 1.5 times that, 1.5 rad/s, under
+    the arm's 1.57 rad/s), a straight line its length over `line_speed_m_s`; never shorter
+    than `min_duration_s`. Straight lines are solved by IK every `sample_s`."""
 
-    joint_speed_rad_s: float = 0.8
-    line_speed_m_s: float = 0.04
+    joint_speed_rad_s: float = 1.0
+    line_speed_m_s: float = 0.06
     min_duration_s: float = 0.5
     sample_s: float = 0.1
 

@@ -16,7 +16,9 @@ The phases, in order (transitions.py has the table):
 - find_tables: three round tables on the occupancy map (perception.tables);
 - inspect_tables: drive to a view point of each table, nearest first, sweep the camera over
   it with a narrow view angle and classify its points: empty (the target), objects spread
-  (the source, table 1) or packed (table 2); until both the target and the source are known;
+  (the source, table 1) or packed (table 2); until both the target and the source are known
+  (with three tables on the map, once one is seen spread and one packed, the third is the
+  target, unvisited);
 - model_table: as soon as the source is found, views of it from other sides; the points above
   its top are clustered into objects (perception.objects); back to inspect_tables if the
   target is still unknown;
@@ -25,14 +27,14 @@ The phases, in order (transitions.py has the table):
 - pick: the grasp controller's pick (pre-grasp, approach, close, the check of the fingers'
   opening, lift, carry pose); a miss goes back to fetch and tries again;
 - stage: while a platform slot is free and another object is left to fetch, the object in
-  hand goes into a slot (the grasp controller's stage) and the robot fetches the next one: a
-  trip carries up to four objects, three on the platform and one in hand;
+  hand goes into a slot (the grasp controller's stage) while the base drives on to the next
+  one: a trip carries up to four objects, three on the platform and one in hand;
 - carry: to a base pose beside the target table for the next free place spot (the place plan,
   mission/place_plan.py, made at the first carry; a spot whose base pose turns out unreachable
   is passed over);
 - place: the grasp controller's place (above the spot, lower, open, back out); then, if
   objects are on the platform, unstage: the next one into the hand (the grasp controller's
-  unstage) and carry it to the next spot; else the arm goes to rest while the base drives on
+  unstage) while the base drives on to the next spot; else the arm goes to rest while the base drives on
   to fetch the next object. When nothing is left to fetch and objects are on the platform,
   fetch unloads them the same way. If the arm cannot reach a spot, the base drives on to the
   next one. When no spot is left the object in hand goes back where it was picked from on the
@@ -144,6 +146,8 @@ class Manipulation:
         self.unstage_failures = {}  # platform slot -> unstages of it that made no arm motion
         self.left_on_platform = {}  # platform slot -> object that could not be unstaged: it stays there
         self._slot = None         # the slot being staged into or unstaged from
+        self._then = None         # the Drive started while the arm stages or unstages (the phase after takes it on)
+        self._then_object = None  # the object that Drive goes to fetch (a stage's)
 
     # -- helpers --------------------------------------------------------------------------
 
@@ -268,12 +272,26 @@ class Manipulation:
         self._step = None
         if role == "empty" and self.target is None:
             self.target = index
-        elif role == "spread" and self.source is None:
+        self._target_by_elimination(t)
+        if role == "spread" and self.source is None:
             # Model it now, while the robot is there.
             self.source = index
             self._views = model_view_poses(r.grid, r.pose, table.center_xy, s.view_distance_m, s.model_views)
             return "source_found"
         return None
+
+    def _target_by_elimination(self, t) -> None:
+        """The course has three tables, the target empty: with three on the map, one seen with
+        objects spread on it and one packed, the third is the target, and the trip to look
+        at it is saved."""
+        unseen = [i for i in range(len(self.tables)) if i not in self.roles]
+        if (self.target is None and len(self.tables) == 3 and len(unseen) == 1
+                and {"spread", "packed"} <= set(self.roles.values())):
+            self.target = unseen[0]
+            self._todo = [i for i in self._todo if i != self.target]
+            xy = self.tables[self.target].center_xy
+            self._note(t, f"table {self.target} at ({xy[0]:.2f}, {xy[1]:.2f}): the target, the only table not seen "
+                          f"(the others are spread and packed)")
 
     # -- model_table ----------------------------------------------------------------------
 
@@ -325,13 +343,15 @@ class Manipulation:
         self._step = None
         return "at_object" if standing else None
 
-    def _choose_object(self, t, r, tools):
-        """The nearest object not given up that has a clear base pose: (index, base pose)."""
+    def _choose_object(self, t, r, tools, besides=None):
+        """The nearest object not given up that has a clear base pose: (index, base pose);
+        `besides`: the object in hand, not to choose (and counted as moved)."""
         s = tools.settings
         table = self.tables[self.source]
-        if s.max_objects is not None and self.placed + len(self.staged) >= s.max_objects:
+        moving = self.placed + len(self.staged) + (besides is not None)
+        if s.max_objects is not None and moving >= s.max_objects:
             return None
-        left = self._left(s)
+        left = [i for i in self._left(s) if i != besides]
         if self._spots is not None and self._next_spot >= len(self._spots):
             if left:
                 self._note(t, f"no place spot left on the target table: {len(left)} objects stay on the source table")
@@ -445,16 +465,25 @@ class Manipulation:
         if self._step is None:
             self._slot = self._free_slot(tools)
             self._step = self._platform_request("stage", mission, self._object)
+            # The base drives on to the next object meanwhile: the stage's motions stay over
+            # the chassis, and the base leaving the table only gives the arm more room.
+            choice = self._choose_object(t, r, tools, besides=self._object)
+            if choice is not None:
+                self._then_object, (base, staging) = choice
+                self._then = self._go(mission, base, staging)
         outcome = self._grasped(r)
         if outcome is None:
             return None
         self._step = None
         if outcome.state != "staged":
             self._note(t, f"object {self._object}: not staged in slot {self._slot} ({outcome.message}): carrying it")
+            self._then = self._then_object = None  # carry gives the planner its own goal
             return "not_staged"
         self.staged[self._slot] = self._object
         self._note(t, f"object {self._object} staged in platform slot {self._slot}")
-        self._object = None
+        # fetch goes on with the drive under way (or, if none, chooses).
+        self._object, self._step = self._then_object, self._then
+        self._then = self._then_object = None
         return "staged"
 
     # -- unstage --------------------------------------------------------------------------
@@ -470,12 +499,19 @@ class Manipulation:
                 self._note(t, f"object {i} stays on the platform in slot {slot}: {tries} unstages made no arm motion")
                 self._give_up(i, "left on the platform: no arm motion to unstage it")
             if not self.staged:
+                if self._then is not None:  # driving to a spot for an object no longer there
+                    self._next_spot, self._place, self._then = self._place[2], None, None
                 return "emptied"
             # The slot tried least often first: after one that made no arm motion, the others
             # are tried before it again (each ends in the carry pose, so the next try starts there).
             self._slot = min(self.staged, key=lambda k: (self.unstage_failures.get(k, 0), k))
             self._object = self.staged[self._slot]
             self._step = self._platform_request("unstage", mission, self._object)
+            # The base drives on to the next spot of the plan meanwhile: the arm starts from
+            # the place's retreat, above the table, and goes up over the chassis while the
+            # base leaves the table.
+            if self._then is None and self._spots is not None and self._next_spot < len(self._spots):
+                self._then = self._next_place(t, r, tools, mission)
         outcome = self._grasped(r)
         if outcome is None:
             return None
@@ -487,6 +523,7 @@ class Manipulation:
             return None
         del self.staged[self._slot]
         if outcome.state == "held":
+            self._step, self._then = self._then, None  # carry goes on with the drive under way
             return "unstaged"
         self._give_up(self._object, "not in its platform slot when unstaged")
         return None
