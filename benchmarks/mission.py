@@ -18,9 +18,10 @@ from benchmarks.report import report_runs, write_report
 from youbot_drake.runs.explore import ExploreOptions, run_exploration
 from youbot_drake.station.scenario import load_scenario
 
-TARGETS = [  # (metric, test, target): the manipulation issue's
+TARGETS = [  # (metric, test, target): the manipulation issues' (#12: the easy table in 450 s)
     ("objects_placed", lambda v: v == 5, "5 of 5"), ("objects_dropped", lambda v: v == 0, "0"),
-    ("sim_time_s", lambda v: v <= 900, "<= 900 (15 min)"), ("realtime_factor", lambda v: v >= 3, ">= 3"),
+    ("objects_knocked_over", lambda v: v == 0, "0"),
+    ("sim_time_s", lambda v: v <= 450, "<= 450"), ("realtime_factor", lambda v: v >= 3, ">= 3"),
 ]
 # Compared with --baseline: the speed, and what must not change.
 BASELINE_COLUMNS = ["realtime_factor", "wall_time_s", "sim_time_s", "objects_placed", "objects_dropped",

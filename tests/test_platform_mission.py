@@ -5,11 +5,13 @@ import math
 import types
 
 import numpy as np
+from pydrake.math import RigidTransform
 
 from youbot_drake import youbot_model as ym
 from youbot_drake.autonomy.manipulation.grasp_controller import GraspStatus
 from youbot_drake.autonomy.mission.manipulate import Manipulation, ManipulationSettings, Tools
 from youbot_drake.autonomy.mission.state_machine import Mission, Readings
+from youbot_drake.autonomy.mission.steps import Look
 from youbot_drake.autonomy.perception.objects import ObjectEstimate
 from youbot_drake.autonomy.planning.planner import PlannerStatus
 
@@ -30,11 +32,12 @@ class Scene:
         self.m.objects = list(objects)
         self.tools = Tools(kinematics=None, settings=ManipulationSettings(**{"use_platform": True, **settings}))
         self.grasp = GraspStatus()
+        self.planner = PlannerStatus(0, "idle")
         # No map here: fetch's choice is the test's (by default, nothing to drive to).
         self.m._choose_object = lambda t, r, tools, besides=None: None
 
     def call(self, phase, t=1.0):
-        r = Readings(np.array([0.0, 0.0, 0.0]), np.eye(3), None, PlannerStatus(0, "idle"), grasp=self.grasp)
+        r = Readings(np.array([0.0, 0.0, 0.0]), np.eye(3), None, self.planner, grasp=self.grasp)
         return getattr(self.m, phase)(t, r, self.tools, self.mission)
 
     def answer(self, state, message=""):
@@ -173,8 +176,13 @@ def test_the_base_drives_on_to_the_next_object_while_the_arm_stages_the_one_in_h
     goal = scene.mission.goal
     assert goal.kind == "pose" and np.allclose(goal.pose, [1.0, 2.0, 0.5])  # at once, with the stage
     scene.answer("staged")
+    assert scene.call("stage") is None  # staged; the phase lasts as long as the drive
+    assert scene.m.staged == {0: 0} and scene.m._object == 2 and scene.m._step.goal_id == goal.id
+    scene.tools = Tools(kinematics=types.SimpleNamespace(camera_in_base=lambda yaw: RigidTransform()),
+                        settings=scene.tools.settings)
+    scene.planner = PlannerStatus(goal.id, "arrived")
     assert scene.call("stage") == "staged"
-    assert scene.m._object == 2 and scene.m._step.goal_id == goal.id  # fetch goes on with that drive
+    assert isinstance(scene.m._step, Look) and scene.m._object == 2  # fetch takes the close look
     # A stage that fails: the object stays in hand, carried; the drive is dropped for carry's own.
     scene = Scene([box(0.0), box(0.1), box(0.2)])
     scene.m._choose_object = choose
@@ -202,8 +210,11 @@ def test_the_base_drives_on_to_the_next_spot_while_the_arm_unstages():
     assert scene.call("unstage") is None and scene.request.slot == 1
     assert scene.mission.goal.id == goal.id
     scene.answer("held")
+    assert scene.call("unstage") is None  # held; the phase lasts as long as the drive
+    assert scene.m._step.goal_id == goal.id and scene.m._place[2] == 1
+    scene.planner = PlannerStatus(goal.id, "arrived")
     assert scene.call("unstage") == "unstaged"
-    assert scene.m._step.goal_id == goal.id and scene.m._place[2] == 1  # carry goes on to spot 1
+    assert scene.call("carry") == "at_place"  # at spot 1 already
     # The last one missed: the spot is left for the next object and fetch drives on.
     scene = Scene([box(0.0), box(0.1), box(0.2)])
     scene.m._spots, scene.m._next_spot, scene.m.staged = spots, 1, {2: 0}

@@ -146,8 +146,9 @@ class Manipulation:
         self.unstage_failures = {}  # platform slot -> unstages of it that made no arm motion
         self.left_on_platform = {}  # platform slot -> object that could not be unstaged: it stays there
         self._slot = None         # the slot being staged into or unstaged from
-        self._then = None         # the Drive started while the arm stages or unstages (the phase after takes it on)
+        self._then = None         # the Drive started while the arm stages or unstages
         self._then_object = None  # the object that Drive goes to fetch (a stage's)
+        self._at_place = False    # an unstage's drive arrived at the next spot: carry is there
 
     # -- helpers --------------------------------------------------------------------------
 
@@ -462,6 +463,8 @@ class Manipulation:
     # -- stage ----------------------------------------------------------------------------
 
     def stage(self, t, r, tools, mission):
+        if isinstance(self._step, Drive):  # staged; the base on its way to the next object
+            return self._drive_on_to_object(t, r, tools)
         if self._step is None:
             self._slot = self._free_slot(tools)
             self._step = self._platform_request("stage", mission, self._object)
@@ -481,14 +484,36 @@ class Manipulation:
             return "not_staged"
         self.staged[self._slot] = self._object
         self._note(t, f"object {self._object} staged in platform slot {self._slot}")
-        # fetch goes on with the drive under way (or, if none, chooses).
+        # The phase ends when the drive does (a new phase stops the base): fetch then looks.
         self._object, self._step = self._then_object, self._then
         self._then = self._then_object = None
+        return None if self._step is not None else "staged"
+
+    def _drive_on_to_object(self, t, r, tools):
+        status = self._drive(r)
+        if status is None:
+            return None
+        if status == "unreachable":
+            self._note(t, f"object {self._object}: grasp pose unreachable")
+            self._give_up(self._object, "grasp pose unreachable")
+            self._object, self._step = None, None
+            return "staged"
+        obj = self.objects[self._object]
+        self._step = Look(close_shots(r.pose, obj, tools.kinematics, tools.settings.close_view_angle_rad), t)
         return "staged"
 
     # -- unstage --------------------------------------------------------------------------
 
     def unstage(self, t, r, tools, mission):
+        if isinstance(self._step, Drive):  # in hand; the base on its way to the next spot
+            status = self._drive(r)
+            if status is None:
+                return None
+            self._step = None
+            self._at_place = status == "arrived"
+            if not self._at_place:
+                self._note(t, f"place spot {self._place[2]}: its base pose is unreachable: on to the next")
+            return "unstaged"
         if self._step is None:
             tries = tools.settings.max_attempts
             for slot in [k for k in self.staged if self.unstage_failures.get(k, 0) >= tries]:
@@ -523,14 +548,18 @@ class Manipulation:
             return None
         del self.staged[self._slot]
         if outcome.state == "held":
-            self._step, self._then = self._then, None  # carry goes on with the drive under way
-            return "unstaged"
+            # The phase ends when the drive does (a new phase stops the base).
+            self._step, self._then = self._then, None
+            return None if self._step is not None else "unstaged"
         self._give_up(self._object, "not in its platform slot when unstaged")
         return None
 
     # -- carry ----------------------------------------------------------------------------
 
     def carry(self, t, r, tools, mission):
+        if self._at_place:  # the unstage's drive got there
+            self._at_place = False
+            return "at_place"
         drive = self._drive_to_place(t, r, tools, mission)
         if drive == "arrived":
             return "at_place"
