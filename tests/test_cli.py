@@ -101,8 +101,9 @@ def test_explore_names_the_replay_in_its_wrote_line_and_moves_it_into_place(tmp_
 
 
 @pytest.mark.parametrize("command", [["run"], ["manipulate", "--map", "out/explore"]])
-def test_the_platform_is_off_unless_asked_for(command):
+def test_the_platform_is_on_unless_turned_off(command):
     from youbot_drake.cli import _manipulation, make_parser
 
-    assert not _manipulation(make_parser().parse_args(command)).use_platform
+    assert _manipulation(make_parser().parse_args(command)).use_platform
     assert _manipulation(make_parser().parse_args([*command, "--platform"])).use_platform
+    assert not _manipulation(make_parser().parse_args([*command, "--no-platform"])).use_platform

@@ -276,7 +276,7 @@ def _move_replay(src: Path, dst: Path) -> None:
 
 
 def _manipulation(args):
-    """What the mission moves the objects with: --platform stages them on the robot's back."""
+    """What the mission moves the objects with: the platform on the robot's back, unless --no-platform."""
     from youbot_drake.autonomy.mission.manipulate import ManipulationSettings
 
     return ManipulationSettings(use_platform=args.platform)
@@ -446,9 +446,9 @@ def make_parser() -> argparse.ArgumentParser:
         command.add_argument("--meshcat", action="store_true", help=MESHCAT_HELP)
         command.add_argument("--tables", choices=("easy", "all"), default="easy",
                              help="easy: table 1's objects (2.i); all: both tables (2.ii, not built yet)")
-        command.add_argument("--platform", action="store_true",
-                             help="stage up to three objects on the robot's back platform and carry them in one "
-                                  "trip (off by default: see README)")
+        command.add_argument("--platform", action=argparse.BooleanOptionalAction, default=True,
+                             help="stage up to three objects on the robot's back platform and carry four a trip "
+                                  "(default; --no-platform: one at a time, in hand)")
         command.set_defaults(run=run)
 
     houses = commands.add_parser("houses", help="write random houses (scenario files and pictures)")

@@ -34,8 +34,8 @@ The phases, in order (transitions.py has the table):
   is passed over);
 - place: the grasp controller's place (above the spot, lower, open, back out); then, if
   objects are on the platform, unstage: the next one into the hand (the grasp controller's
-  unstage) while the base drives on to the next spot; else the arm goes to rest while the base drives on
-  to fetch the next object. When nothing is left to fetch and objects are on the platform,
+  unstage) while the base drives on to the next spot; else the arm goes to rest while the
+  base drives on to fetch the next object. When nothing is left to fetch and objects are on the platform,
   fetch unloads them the same way. If the arm cannot reach a spot, the base drives on to the
   next one. When no spot is left the object in hand goes back where it was picked from on the
   source table, the log says so, and the mission ends there (the robot never ends holding an
@@ -97,12 +97,9 @@ class ManipulationSettings:
     place: PlaceSettings = dc.field(default_factory=PlaceSettings)
     # Stop after placing this many objects (None: all); tests move one.
     max_objects: int | None = None
-    # Stage objects on the platform and carry several a trip (False: one at a time, in hand).
-    # Off by default: in a random house (houses --seed 0, house_s0_001) a staged 0.12 m box
-    # was found fallen out of its pocket at the first unstage, and the two unstages after it
-    # had no arm motion (the arm's start in slot 0's keep-out), so three objects stayed on the
-    # platform; house_2022 placed 5 of 5 with it in 575 s (649 s without).
-    use_platform: bool = False
+    # Stage objects on the platform and carry several a trip (False: one at a time, in hand;
+    # `run --no-platform`).
+    use_platform: bool = True
 
 
 @dc.dataclass
@@ -148,6 +145,7 @@ class Manipulation:
         self._slot = None         # the slot being staged into or unstaged from
         self._then = None         # the Drive started while the arm stages or unstages
         self._then_object = None  # the object that Drive goes to fetch (a stage's)
+        self._then_undock_xy = None  # a stage's: where the pick's docked pose is left from
         self._at_place = False    # an unstage's drive arrived at the next spot: carry is there
 
     # -- helpers --------------------------------------------------------------------------
@@ -473,6 +471,7 @@ class Manipulation:
             choice = self._choose_object(t, r, tools, besides=self._object)
             if choice is not None:
                 self._then_object, (base, staging) = choice
+                self._then_undock_xy = self._undock_xy  # the way out of the pick's pose, if the stage fails
                 self._then = self._go(mission, base, staging)
         outcome = self._grasped(r)
         if outcome is None:
@@ -480,7 +479,9 @@ class Manipulation:
         self._step = None
         if outcome.state != "staged":
             self._note(t, f"object {self._object}: not staged in slot {self._slot} ({outcome.message}): carrying it")
-            self._then = self._then_object = None  # carry gives the planner its own goal
+            if self._then is not None:  # carry gives the planner its own goal, leaving as the pick's pose is left
+                self._undock_xy = self._then_undock_xy
+            self._then = self._then_object = None
             return "not_staged"
         self.staged[self._slot] = self._object
         self._note(t, f"object {self._object} staged in platform slot {self._slot}")
