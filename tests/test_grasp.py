@@ -71,7 +71,7 @@ def test_the_object_is_lifted_into_the_carry_pose_and_held_without_slipping(gras
     carry_W = world_from_base(grasp.request.base_pose) @ kin.tip_in_base(carry_configuration(kin)).translation()
     grasp_z = tip_height_for(grasp.request.target_xyz[2], grasp.request.table_top_z_m)
     assert grasp.object_z_m[-1] - grasp.object_z_m[0] == pytest.approx(carry_W[2] - grasp_z, abs=0.005)
-    assert grasp.times_s[-1] - grasp.lift_end_s >= 5.0
+    assert grasp.times_s[-1] - grasp.lift_end_s >= 5.0 - 1e-9  # the hold (times are sums of control periods)
 
 
 def test_the_fingers_hold_the_object_not_thin_air(grasp):

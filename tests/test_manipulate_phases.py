@@ -236,7 +236,7 @@ def test_with_three_tables_one_spread_and_one_packed_the_third_is_the_target_unv
     assert m.target is None  # two tables unseen
     m.roles[2], m._todo = "spread", [1]
     m._target_by_elimination(2.0)
-    assert m.target == 1 and m._todo == []
+    assert m.target == 1 and m._todo == [] and m.roles[1] == "empty"
     assert "table 1 at (3.00, 0.00): the target, the only table not seen" in m.log[-1][1]
     # Two seen spread: the third may be packed, or the target: it is looked at.
     m = Mission(manipulate=True).manipulation

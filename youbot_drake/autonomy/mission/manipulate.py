@@ -287,6 +287,7 @@ class Manipulation:
         if (self.target is None and len(self.tables) == 3 and len(unseen) == 1
                 and {"spread", "packed"} <= set(self.roles.values())):
             self.target = unseen[0]
+            self.roles[self.target] = "empty"  # as the course has it (not seen: no points of it)
             self._todo = [i for i in self._todo if i != self.target]
             xy = self.tables[self.target].center_xy
             self._note(t, f"table {self.target} at ({xy[0]:.2f}, {xy[1]:.2f}): the target, the only table not seen "
