@@ -7,7 +7,7 @@ is `plan_place` into the slot's pocket, an unstage `plan_pick` out of it, each m
 base at the origin of the plans' world (so that world = base frame raised by
 ym.BASE_HEIGHT_M) and the approach along the slot's J0 bearing, with the straight moves
 shortened (`PlatformMoves`: the pocket's rim is only 0.01 m high). Their joint-space moves go
-through the tuck, 0.25 m out from the J0 axis: the pockets are 0.34-0.39 m out, so the arm turns
+through the tuck, 0.25 m out from the J0 axis: the pockets are 0.34-0.40 m out, so the arm turns
 about J0 clear of the objects staged in the other slots; `check_slots_clear` checks that
 every motion keeps the gripper and the object in hand out of the other pockets.
 
@@ -45,9 +45,9 @@ class PlatformMoves:
     (which is also how far back an unstage starts its approach); `lift_m`: up out of the
     pocket.
 
-    Each slot's keep-out (`check_slots_clear`), in its frame: the pocket's outline (0.036 m
-    from its centre) and `margin_m` around it, from under its floor plate (0.01 m thick) to
-    over the tallest object a slot holds, each by `margin_m` too."""
+    Each slot's keep-out (`check_slots_clear`), in its frame: the pocket's outline (its inside
+    and the rim's 5 mm walls) and `margin_m` around it, from under its floor plate (0.01 m
+    thick) to over the tallest object a slot holds, each by `margin_m` too."""
 
     approach_m: float = 0.05
     lower_m: float = 0.05
@@ -106,9 +106,9 @@ HELD_HALF_WIDTH_M = 0.025
 
 def _keep_out(moves: PlatformMoves):
     """A slot's keep-out box in its frame: (low, high) corners."""
-    half = ym.PLATFORM_POCKET_INSIDE_M / 2 + 0.005 + moves.margin_m  # the rim's 5 mm walls
-    low = np.array([-half, -half, -0.01 - moves.margin_m])
-    return low, np.array([half, half, ym.PLATFORM_MAX_OBJECT_HEIGHT_M + moves.margin_m])
+    half_x, half_y = (v / 2 + 0.005 + moves.margin_m for v in ym.PLATFORM_POCKET_INSIDE_XY_M)  # the rim's 5 mm walls
+    low = np.array([-half_x, -half_y, -0.01 - moves.margin_m])
+    return low, np.array([half_x, half_y, ym.PLATFORM_MAX_OBJECT_HEIGHT_M + moves.margin_m])
 
 
 def check_slots_clear(kin: YoubotKinematics, motion: ArmMotion, slot: int, hang_m: float | None,
@@ -164,10 +164,19 @@ def plan_unstage(kin: YoubotKinematics, slot: int, object_height_m: float, start
                  timing: MotionTiming = MotionTiming(), moves: PlatformMoves = PlatformMoves()) -> PickPlan:
     """Taking the object staged in platform slot `slot` (`object_height_m` tall) out of its
     pocket, from the arm's current angles `start_q`: a PickPlan (to_pre_grasp, approach, lift,
-    to_carry; retreat after a missed grasp), the tip closing where plan_pick closes on an
-    object standing on a table at the pocket's floor. Raises as plan_stage does."""
+    to_carry; after a missed grasp, retreat: the approach backwards, then through the tuck to
+    the carry pose), the tip closing where plan_pick closes on an object standing on a table
+    at the pocket's floor. Raises as plan_stage does."""
     center_W, floor_z, yaw = _slot_target(kin, slot, object_height_m)
     plan = plan_pick(kin, BASE_AT_ORIGIN, center_W, yaw, floor_z, start_q, moves.grasp(grasp), carry, timing)
+    # After a miss the arm goes on from the pre-grasp through the tuck to the carry pose: an
+    # arm left at the pocket would start the next motion inside its keep-out.
+    q_pre = plan.retreat.end_q
+    back_path = joint_path([q_pre, tuck_configuration(kin, q_pre[0], carry, grasp),
+                            carry_configuration(kin, carry, grasp)], timing)
+    back = ArmMotion.joined("retreat", [plan.retreat.arm, *back_path], plan.retreat.start_q,
+                            ym.GRIPPER_OPEN_M, timing)
+    plan = dc.replace(plan, retreat=back)
     hang = float(plan.grasp_tip_W[2] - floor_z)
     for motion, below in ((plan.to_pre_grasp, None), (plan.approach, None), (plan.retreat, None),
                           (plan.lift, hang), (plan.to_carry, hang)):

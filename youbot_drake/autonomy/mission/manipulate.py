@@ -16,7 +16,9 @@ The phases, in order (transitions.py has the table):
 - find_tables: three round tables on the occupancy map (perception.tables);
 - inspect_tables: drive to a view point of each table, nearest first, sweep the camera over
   it with a narrow view angle and classify its points: empty (the target), objects spread
-  (the source, table 1) or packed (table 2); until both the target and the source are known;
+  (the source, table 1) or packed (table 2); until both the target and the source are known
+  (with three tables on the map, once one is seen spread and one packed, the third is the
+  target, unvisited);
 - model_table: as soon as the source is found, views of it from other sides; the points above
   its top are clustered into objects (perception.objects); back to inspect_tables if the
   target is still unknown;
@@ -25,21 +27,24 @@ The phases, in order (transitions.py has the table):
 - pick: the grasp controller's pick (pre-grasp, approach, close, the check of the fingers'
   opening, lift, carry pose); a miss goes back to fetch and tries again;
 - stage: while a platform slot is free and another object is left to fetch, the object in
-  hand goes into a slot (the grasp controller's stage) and the robot fetches the next one: a
-  trip carries up to four objects, three on the platform and one in hand;
+  hand goes into a slot (the grasp controller's stage) while the base drives on to the next
+  one: a trip carries up to four objects, three on the platform and one in hand;
 - carry: to a base pose beside the target table for the next free place spot (the place plan,
   mission/place_plan.py, made at the first carry; a spot whose base pose turns out unreachable
   is passed over);
 - place: the grasp controller's place (above the spot, lower, open, back out); then, if
   objects are on the platform, unstage: the next one into the hand (the grasp controller's
-  unstage) and carry it to the next spot; else the arm goes to rest while the base drives on
-  to fetch the next object. When nothing is left to fetch and objects are on the platform,
+  unstage) while the base drives on to the next spot; else the arm goes to rest while the
+  base drives on to fetch the next object. When nothing is left to fetch and objects are on the platform,
   fetch unloads them the same way. If the arm cannot reach a spot, the base drives on to the
   next one. When no spot is left the object in hand goes back where it was picked from on the
   source table, the log says so, and the mission ends there (the robot never ends holding an
   object it could put down).
-The arm goes to rest only while the platform is empty (the rest pose's gripper hangs under
-the middle slot: models/youbot/youbot.sdf).
+An unstage that makes no arm motion leaves the object in its slot: the other slots are
+unstaged first and it is tried again, up to `max_attempts` times; then it stays on the
+platform (`left_on_platform`) and the log says so. The arm goes to rest only while the
+platform is empty (the rest pose's gripper hangs under the middle slot:
+models/youbot/youbot.sdf).
 """
 
 import dataclasses as dc
@@ -92,12 +97,9 @@ class ManipulationSettings:
     place: PlaceSettings = dc.field(default_factory=PlaceSettings)
     # Stop after placing this many objects (None: all); tests move one.
     max_objects: int | None = None
-    # Stage objects on the platform and carry several a trip (False: one at a time, in hand).
-    # Off by default: in a random house (houses --seed 0, house_s0_001) a staged 0.12 m box
-    # was found fallen out of its pocket at the first unstage, and the two unstages after it
-    # had no arm motion (the arm's start in slot 0's keep-out), so three objects stayed on the
-    # platform; house_2022 placed 5 of 5 with it in 575 s (649 s without).
-    use_platform: bool = False
+    # Stage objects on the platform and carry several a trip (False: one at a time, in hand;
+    # `run --no-platform`).
+    use_platform: bool = True
 
 
 @dc.dataclass
@@ -138,7 +140,13 @@ class Manipulation:
         self._undock_xy = None    # where to back out to from the pose the base is docked at
         self._resting = None      # the arm's rest request while the base drives on (Grasp)
         self.staged = {}          # platform slot -> index of the object standing in it
+        self.unstage_failures = {}  # platform slot -> unstages of it that made no arm motion
+        self.left_on_platform = {}  # platform slot -> object that could not be unstaged: it stays there
         self._slot = None         # the slot being staged into or unstaged from
+        self._then = None         # the Drive started while the arm stages or unstages
+        self._then_object = None  # the object that Drive goes to fetch (a stage's)
+        self._then_undock_xy = None  # a stage's: where the pick's docked pose is left from
+        self._at_place = False    # an unstage's drive arrived at the next spot: carry is there
 
     # -- helpers --------------------------------------------------------------------------
 
@@ -263,12 +271,27 @@ class Manipulation:
         self._step = None
         if role == "empty" and self.target is None:
             self.target = index
-        elif role == "spread" and self.source is None:
+        self._target_by_elimination(t)
+        if role == "spread" and self.source is None:
             # Model it now, while the robot is there.
             self.source = index
             self._views = model_view_poses(r.grid, r.pose, table.center_xy, s.view_distance_m, s.model_views)
             return "source_found"
         return None
+
+    def _target_by_elimination(self, t) -> None:
+        """The course has three tables, the target empty: with three on the map, one seen with
+        objects spread on it and one packed, the third is the target, and the trip to look
+        at it is saved."""
+        unseen = [i for i in range(len(self.tables)) if i not in self.roles]
+        if (self.target is None and len(self.tables) == 3 and len(unseen) == 1
+                and {"spread", "packed"} <= set(self.roles.values())):
+            self.target = unseen[0]
+            self.roles[self.target] = "empty"  # as the course has it (not seen: no points of it)
+            self._todo = [i for i in self._todo if i != self.target]
+            xy = self.tables[self.target].center_xy
+            self._note(t, f"table {self.target} at ({xy[0]:.2f}, {xy[1]:.2f}): the target, the only table not seen "
+                          f"(the others are spread and packed)")
 
     # -- model_table ----------------------------------------------------------------------
 
@@ -320,13 +343,15 @@ class Manipulation:
         self._step = None
         return "at_object" if standing else None
 
-    def _choose_object(self, t, r, tools):
-        """The nearest object not given up that has a clear base pose: (index, base pose)."""
+    def _choose_object(self, t, r, tools, besides=None):
+        """The nearest object not given up that has a clear base pose: (index, base pose);
+        `besides`: the object in hand, not to choose (and counted as moved)."""
         s = tools.settings
         table = self.tables[self.source]
-        if s.max_objects is not None and self.placed + len(self.staged) >= s.max_objects:
+        moving = self.placed + len(self.staged) + (besides is not None)
+        if s.max_objects is not None and moving >= s.max_objects:
             return None
-        left = self._left(s)
+        left = [i for i in self._left(s) if i != besides]
         if self._spots is not None and self._next_spot >= len(self._spots):
             if left:
                 self._note(t, f"no place spot left on the target table: {len(left)} objects stay on the source table")
@@ -412,7 +437,7 @@ class Manipulation:
         self.grasp_failures.append((float(t), self._object, f"{outcome.state}: {outcome.message}"))
         if self.attempts[self._object] >= tools.settings.max_attempts:
             self._give_up(self._object, f"{self.attempts[self._object]} grasps missed")
-        if not self.staged:
+        if not self.staged and not self.left_on_platform:
             self._to_rest(mission)  # from where the miss left the arm
         return "missed"
 
@@ -424,7 +449,7 @@ class Manipulation:
         obj = self.objects[self._object]
         if not s.use_platform or obj.height_m > ym.PLATFORM_MAX_OBJECT_HEIGHT_M + 0.01:
             return None
-        free = [k for k in range(len(ym.PLATFORM_SLOTS_B)) if k not in self.staged]
+        free = [k for k in range(len(ym.PLATFORM_SLOTS_B)) if k not in self.staged and k not in self.left_on_platform]
         others = [i for i in self._left(s) if i != self._object]
         room = s.max_objects is None or self.placed + len(self.staged) + 1 < s.max_objects
         return free[0] if free and others and room else None
@@ -437,44 +462,106 @@ class Manipulation:
     # -- stage ----------------------------------------------------------------------------
 
     def stage(self, t, r, tools, mission):
+        if isinstance(self._step, Drive):  # staged; the base on its way to the next object
+            return self._drive_on_to_object(t, r, tools)
         if self._step is None:
             self._slot = self._free_slot(tools)
             self._step = self._platform_request("stage", mission, self._object)
+            # The base drives on to the next object meanwhile: the stage's motions stay over
+            # the chassis, and the base leaving the table only gives the arm more room.
+            choice = self._choose_object(t, r, tools, besides=self._object)
+            if choice is not None:
+                self._then_object, (base, staging) = choice
+                self._then_undock_xy = self._undock_xy  # the way out of the pick's pose, if the stage fails
+                self._then = self._go(mission, base, staging)
         outcome = self._grasped(r)
         if outcome is None:
             return None
         self._step = None
         if outcome.state != "staged":
             self._note(t, f"object {self._object}: not staged in slot {self._slot} ({outcome.message}): carrying it")
+            if self._then is not None:  # carry gives the planner its own goal, leaving as the pick's pose is left
+                self._undock_xy = self._then_undock_xy
+            self._then = self._then_object = None
             return "not_staged"
         self.staged[self._slot] = self._object
         self._note(t, f"object {self._object} staged in platform slot {self._slot}")
-        self._object = None
+        # The phase ends when the drive does (a new phase stops the base): fetch then looks.
+        self._object, self._step = self._then_object, self._then
+        self._then = self._then_object = None
+        return None if self._step is not None else "staged"
+
+    def _drive_on_to_object(self, t, r, tools):
+        status = self._drive(r)
+        if status is None:
+            return None
+        if status == "unreachable":
+            self._note(t, f"object {self._object}: grasp pose unreachable")
+            self._give_up(self._object, "grasp pose unreachable")
+            self._object, self._step = None, None
+            return "staged"
+        obj = self.objects[self._object]
+        self._step = Look(close_shots(r.pose, obj, tools.kinematics, tools.settings.close_view_angle_rad), t)
         return "staged"
 
     # -- unstage --------------------------------------------------------------------------
 
     def unstage(self, t, r, tools, mission):
+        if isinstance(self._step, Drive):  # in hand; the base on its way to the next spot
+            status = self._drive(r)
+            if status is None:
+                return None
+            self._step = None
+            self._at_place = status == "arrived"
+            if not self._at_place:
+                self._note(t, f"place spot {self._place[2]}: its base pose is unreachable: on to the next")
+            return "unstaged"
         if self._step is None:
+            tries = tools.settings.max_attempts
+            for slot in [k for k in self.staged if self.unstage_failures.get(k, 0) >= tries]:
+                # Still standing in its slot, but no arm motion takes it out: it stays on the
+                # robot, and the log and the object's record say so.
+                i = self.staged.pop(slot)
+                self.left_on_platform[slot] = i
+                self._note(t, f"object {i} stays on the platform in slot {slot}: {tries} unstages made no arm motion")
+                self._give_up(i, "left on the platform: no arm motion to unstage it")
             if not self.staged:
+                if self._then is not None:  # driving to a spot for an object no longer there
+                    self._next_spot, self._place, self._then = self._place[2], None, None
                 return "emptied"
-            self._slot = min(self.staged)
+            # The slot tried least often first: after one that made no arm motion, the others
+            # are tried before it again (each ends in the carry pose, so the next try starts there).
+            self._slot = min(self.staged, key=lambda k: (self.unstage_failures.get(k, 0), k))
             self._object = self.staged[self._slot]
             self._step = self._platform_request("unstage", mission, self._object)
+            # The base drives on to the next spot of the plan meanwhile: the arm starts from
+            # the place's retreat, above the table, and goes up over the chassis while the
+            # base leaves the table.
+            if self._then is None and self._spots is not None and self._next_spot < len(self._spots):
+                self._then = self._next_place(t, r, tools, mission)
         outcome = self._grasped(r)
         if outcome is None:
             return None
         self._step = None
-        del self.staged[self._slot]
         self._note(t, f"object {self._object} from platform slot {self._slot}: {outcome.message}")
+        if outcome.state == "failed":  # no arm motion: the object is still in its slot
+            self.unstage_failures[self._slot] = self.unstage_failures.get(self._slot, 0) + 1
+            self._object = None
+            return None
+        del self.staged[self._slot]
         if outcome.state == "held":
-            return "unstaged"
+            # The phase ends when the drive does (a new phase stops the base).
+            self._step, self._then = self._then, None
+            return None if self._step is not None else "unstaged"
         self._give_up(self._object, "not in its platform slot when unstaged")
         return None
 
     # -- carry ----------------------------------------------------------------------------
 
     def carry(self, t, r, tools, mission):
+        if self._at_place:  # the unstage's drive got there
+            self._at_place = False
+            return "at_place"
         drive = self._drive_to_place(t, r, tools, mission)
         if drive == "arrived":
             return "at_place"
@@ -575,5 +662,6 @@ class Manipulation:
         self._place = None
         if self.staged:
             return "placed_more"
-        self._to_rest(mission)
+        if not self.left_on_platform:
+            self._to_rest(mission)
         return "placed"
