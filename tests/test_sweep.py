@@ -128,7 +128,7 @@ def test_a_sweep_on_local_ray_resumes_and_records_a_timeout(tmp_path):
 
 def test_sweep_mistakes_exit_2_before_any_run(tmp_path):
     cases = [(["--seeds", "3-1"], "--seeds 3-1"), (["--localization", "gps,radar"], "--localization gps,radar"),
-             (["--workers", "0"], "--workers 0"), (["--command", "run", "--tables", "all"], "--tables all"),
+             (["--workers", "0"], "--workers 0"), (["--command", "run", "--tables", "hard"], "--tables"),
              (["--localization", "beacons", "--scenarios", str(tmp_path / "nob.yaml")], "house.beacons")]
     (tmp_path / "nob.yaml").write_text("house: {size_m: 6, walls: [{name: w, center_xy: [0, 2.9], length_m: 6}]}\n")
     for extra, expected in cases:

@@ -7,7 +7,8 @@ Commands:
            with beacons through a particle filter);
            writes metrics.json, map.png, map.pgm + map.yaml (and, with --record, a replay).
   run      the whole mission (2.i): explore, find the tables and the target table, move the
-           easy table's objects onto it; writes the same files and tables.png.
+           easy table's objects onto it (--tables all: the packed table's too, 2.ii); writes
+           the same files and tables.png.
   manipulate  the mission from a map saved by `explore` (--map DIR): tables and objects only.
   houses   writes random scenario files that follow the course's assumptions, with pictures.
   sweep    runs every combination of scenarios, seeds and localisations as tasks on Ray;
@@ -46,6 +47,8 @@ EXIT_TERMINATED = 143  # 128 + SIGTERM
 # finder need a few cells across the 0.8 m doorways and tables, and a finer map than 2 cm
 # costs memory for nothing.
 MAP_RESOLUTION_RANGE_M = (0.02, 0.1)
+# --tables: the easy table (2.i) or both source tables (2.ii).
+TABLE_CHOICES = ("easy", "all")
 MESHCAT_HELP = ("show the run live in Meshcat, with a pause button and a real-time-rate slider; at the end the "
                 "server stays up until Ctrl-C (only when run from a terminal)")
 
@@ -279,7 +282,7 @@ def _manipulation(args):
     """What the mission moves the objects with: --platform stages them on the robot's back."""
     from youbot_drake.autonomy.mission.manipulate import ManipulationSettings
 
-    return ManipulationSettings(use_platform=args.platform)
+    return ManipulationSettings(use_platform=args.platform, tables=args.tables)
 
 
 def run_mission(args) -> dict:
@@ -370,9 +373,10 @@ def run_sweep(args) -> dict:
 
 
 def _check_tables(args) -> None:
-    """--tables: easy is the mission as it is (2.i); all (2.ii, the packed table) is not built."""
-    if getattr(args, "tables", "easy") == "all":
-        raise UsageError("--tables all: the packed table (milestone 2.ii) is not built yet; use --tables easy")
+    """--tables: easy (table 1's objects, 2.i) or all (both source tables, 2.ii)."""
+    tables = getattr(args, "tables", "easy")
+    if tables not in TABLE_CHOICES:
+        raise UsageError(f"--tables {tables}: expected one of {', '.join(TABLE_CHOICES)}")
 
 
 def run_teleop(args) -> dict:
@@ -444,8 +448,8 @@ def make_parser() -> argparse.ArgumentParser:
                              help=f"simulated seconds at most (default {time_limit:g})")
         command.add_argument("--record", metavar="FILE.html", help="write a Meshcat replay that opens in a browser")
         command.add_argument("--meshcat", action="store_true", help=MESHCAT_HELP)
-        command.add_argument("--tables", choices=("easy", "all"), default="easy",
-                             help="easy: table 1's objects (2.i); all: both tables (2.ii, not built yet)")
+        command.add_argument("--tables", choices=TABLE_CHOICES, default="easy",
+                             help="easy: the easy table's objects (2.i, the default); all: the packed table's too (2.ii)")
         command.add_argument("--platform", action="store_true",
                              help="stage up to three objects on the robot's back platform and carry them in one "
                                   "trip (off by default: see README)")
@@ -464,7 +468,7 @@ def make_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--localization", default="gps", help="comma-separated: gps,beacons,beacons-5m (default gps)")
     sweep.add_argument("--command", dest="command_to_run", choices=("explore", "run"), default="explore",
                        help="what each run is: explore (1.i-1.iii) or run, the whole mission (default explore)")
-    sweep.add_argument("--tables", choices=("easy", "all"), default="easy", help="for --command run (default easy)")
+    sweep.add_argument("--tables", choices=TABLE_CHOICES, default="easy", help="for --command run (default easy)")
     sweep.add_argument("--max-sim-time", type=float, default=None,
                        help="simulated seconds at most per run (default: the command's, 600 or 1200)")
     sweep.add_argument("--timeout", type=float, default=None,

@@ -59,10 +59,12 @@ def object_outcomes(plant, plant_context, scenario, start_poses: dict) -> dict:
     return outcomes
 
 
-def manipulation_score(outcomes: dict, scenario, source_role: str = "easy") -> dict:
+def manipulation_score(outcomes: dict, scenario, source_role="easy") -> dict:
     """The milestone's figures: placed and upright over the objects that started on the source
-    table(s); dropped and knocked over over every object."""
-    sources = {t.name for t in scenario.house.tables if t.role == source_role}
+    table(s) (`source_role`: a table role, or several: ("easy", "hard") for both tables);
+    dropped and knocked over over every object."""
+    roles = {source_role} if isinstance(source_role, str) else set(source_role)
+    sources = {t.name for t in scenario.house.tables if t.role in roles}
     mine = {name: o for name, o in outcomes.items() if o["table"] in sources}
     placed = [o for o in mine.values() if o["where"] == "target"]
     upright = sum(o["upright"] for o in placed)

@@ -210,7 +210,7 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
     # A log at the start of period k holds the stages' ticks of period k - 1 (the first: none).
     ticks = sum(log.FindLog(sim.context).data()[0, 1:] for log in tick_logs)
     metrics = {
-        "milestone": "2.i" if options.manipulate else milestone,
+        "milestone": _manipulation_milestone(options.manipulate) or milestone,
         "navigation_milestone": milestone,
         "localization": options.localization,
         "scenario": scenario.name,
@@ -237,7 +237,7 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
         metrics |= {"loop_closures": slam.loop_closures, "graph_optimizations": slam.optimizations,
                     "keyframes": len(slam.keyframes), "tracking_searches": slam.searches}
     if options.manipulate:
-        metrics |= _manipulation_metrics(mission, sim, scenario, objects_start)
+        metrics |= _manipulation_metrics(mission, sim, scenario, objects_start, _both_tables(options.manipulate))
         if map_frame is not None:  # where the robot found its tables, in the world
             metrics["tables_found"] = [[float(v) for v in to_world(map_frame, xy)] for xy in metrics["tables_found"]]
     pose_errors = (np.arange(errors.size) * period, errors, yaw_errors) if map_frame is not None else None
@@ -246,11 +246,23 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
     return metrics
 
 
-def _manipulation_metrics(mission, sim, scenario, objects_start) -> dict:
+def _both_tables(manipulate) -> bool:
+    return getattr(manipulate, "tables", "easy") == "all"
+
+
+def _manipulation_milestone(manipulate) -> str | None:
+    """2.i (the easy table) or 2.ii (both tables) for a whole mission; None for exploring."""
+    if not manipulate:
+        return None
+    return "2.ii" if _both_tables(manipulate) else "2.i"
+
+
+def _manipulation_metrics(mission, sim, scenario, objects_start, both_tables: bool = False) -> dict:
     m = mission.manipulation
     outcomes = object_outcomes(sim.plant, sim.plant_context, scenario, objects_start)
     return {
-        **manipulation_score(outcomes, scenario),
+        **manipulation_score(outcomes, scenario, ("easy", "hard") if both_tables else "easy"),
+        "packed_table_models": m.packed_models,
         **mission_record(m, outcomes, objects_start),
         "grasp_attempts": m.grasp_attempts,
         "objects_placed_believed": m.placed,

@@ -60,6 +60,7 @@ from youbot_drake.autonomy.mission.base_poses import (
     model_view_poses,
     passable_floor,
 )
+from youbot_drake.autonomy.mission import packed
 from youbot_drake.autonomy.mission.place_plan import PlaceSettings, place_plan
 from youbot_drake.autonomy.mission.shots import close_shots, table_shots
 from youbot_drake.autonomy.mission.steps import Drive, Grasp, Look, LookSettings
@@ -69,6 +70,9 @@ from youbot_drake.autonomy.perception.tables import TABLE_HEIGHT_M, TableDetecti
 
 # The tables the mission can work with: the target and the source.
 MIN_TABLES = 2
+# ManipulationSettings.tables: the easy table only, both source tables, or (for tests) the
+# packed table only.
+TABLES = ("easy", "all", "packed")
 
 
 @dc.dataclass(frozen=True)
@@ -98,6 +102,16 @@ class ManipulationSettings:
     # had no arm motion (the arm's start in slot 0's keep-out), so three objects stayed on the
     # platform; house_2022 placed 5 of 5 with it in 575 s (649 s without).
     use_platform: bool = False
+    # Which source tables: "easy" (the table with its objects spread, milestone 2.i), "all"
+    # (then also the packed table, 2.ii: mission/packed.py) or "packed" (that one alone).
+    tables: str = "easy"
+    # The grasp kinds tried on the packed table, the preferred first (pick_and_place.GRASP_KINDS;
+    # mission/packed.py says why only the side grasp).
+    packed_grasp_kinds: tuple[str, ...] = ("side",)
+
+    def __post_init__(self):
+        if self.tables not in TABLES:
+            raise ValueError(f"ManipulationSettings.tables: expected one of {', '.join(TABLES)}, got {self.tables!r}")
 
 
 @dc.dataclass
@@ -139,6 +153,14 @@ class Manipulation:
         self._resting = None      # the arm's rest request while the base drives on (Grasp)
         self.staged = {}          # platform slot -> index of the object standing in it
         self._slot = None         # the slot being staged into or unstaged from
+        # The packed table (tables "all", mission/packed.py).
+        self.packed = None        # its table index
+        self.packed_models = 0    # how many times it was modelled
+        self._packed_present = set()  # indices of the objects its last model holds
+        self._packed_points = None    # (points, colours, camera positions) of the views so far
+        self._option = None       # the GraspOption of the object fetched from it
+        self._failed_options = {}  # object index -> options the grasp controller refused
+        self._remodel = False     # model it again before the next pick
 
     # -- helpers --------------------------------------------------------------------------
 
@@ -147,7 +169,7 @@ class Manipulation:
 
     def _look_step(self, t, r, mission, tools) -> bool:
         return self._step.step(t, mission.camera, r.camera_yaw, r.capture_count, r.camera_points,
-                               r.pose, tools.kinematics, tools.settings.look)
+                               r.pose, tools.kinematics, tools.settings.look, color_image=r.camera_color)
 
     def _drive(self, r):
         """How the current Drive stands: None while under way, "arrived" or "unreachable".
@@ -223,7 +245,7 @@ class Manipulation:
     def inspect_tables(self, t, r, tools, mission):
         s = tools.settings
         if self._step is None:
-            if self.target is not None and self.source is not None:
+            if self.target is not None and self.source is not None and self._packed_known(s):
                 return "target_found"
             if not self._todo:
                 if self.target is None:
@@ -263,7 +285,13 @@ class Manipulation:
         self._step = None
         if role == "empty" and self.target is None:
             self.target = index
-        elif role == "spread" and self.source is None:
+        elif role == "packed" and self.packed is None:
+            self.packed = index
+            if s.tables == "packed" and self.source is None:
+                self.source = index
+                self._views = packed.view_poses(r.grid, r.pose, table.center_xy, s.view_distance_m, s.model_views)
+                return "source_found"
+        elif role == "spread" and self.source is None and s.tables != "packed":
             # Model it now, while the robot is there.
             self.source = index
             self._views = model_view_poses(r.grid, r.pose, table.center_xy, s.view_distance_m, s.model_views)
@@ -273,6 +301,8 @@ class Manipulation:
     # -- model_table ----------------------------------------------------------------------
 
     def model_table(self, t, r, tools, mission):
+        if self.source is not None and self.source == self.packed:
+            return packed.model_table(self, t, r, tools, mission)
         s = tools.settings
         table = self.tables[self.source]
         if self._step is None:
@@ -285,7 +315,7 @@ class Manipulation:
                     for o in self.objects))
                 if not self.objects:
                     return "no_objects"
-                return "objects_found" if self.target is not None else "modelled"
+                return "objects_found" if self.target is not None and self._packed_known(s) else "modelled"
             self._step = self._go(mission, self._views.pop(0))
         visit = self._visit(t, r, mission, tools,
                             lambda pose: table_shots(pose, table.center_xy, s.table_view_angle_rad))
@@ -298,13 +328,17 @@ class Manipulation:
     # -- fetch ----------------------------------------------------------------------------
 
     def fetch(self, t, r, tools, mission):
+        if self.source is not None and self.source == self.packed:
+            return packed.fetch(self, t, r, tools, mission)
         s = tools.settings
         if self._step is None:
             choice = self._choose_object(t, r, tools)
             if choice is None:
                 if self.staged:
                     return "unload"
-                return "nothing_left" if self._arm_rested(r) else None  # the arm's last motion first
+                if not self._arm_rested(r):
+                    return None  # the arm's last motion first
+                return "next_table" if packed.next_table(self, t, r, tools) else "nothing_left"
             self._object, (base, staging) = choice
             self._step = self._go(mission, base, staging)
         obj = self.objects[self._object]
@@ -349,6 +383,10 @@ class Manipulation:
         return [i for i, o in enumerate(self.objects) if o is not None and i not in self.given_up
                 and self.attempts.get(i, 0) < s.max_attempts and i not in self.staged.values()]
 
+    def _packed_known(self, s) -> bool:
+        """With both tables, whether the packed one is found (or no table is left to look at)."""
+        return s.tables == "easy" or self.packed is not None or not self._todo
+
     def _give_up(self, i, why: str):
         self.given_up.setdefault(i, why)
 
@@ -388,6 +426,8 @@ class Manipulation:
 
     def pick(self, t, r, tools, mission):
         obj = self.objects[self._object]
+        if self._step is None and self._option is not None:
+            packed.start_pick(self, t, r, tools, mission)
         if self._step is None:
             self.grasp_attempts += 1
             self.attempts[self._object] = self.attempts.get(self._object, 0) + 1
@@ -407,6 +447,8 @@ class Manipulation:
             return None
         self._step = None
         self._note(t, f"object {self._object}: {outcome.message}")
+        if self._option is not None:
+            packed.after_pick(self, outcome)
         if outcome.state == "held":
             return "to_platform" if self._free_slot(tools) is not None else "grasped"
         self.grasp_failures.append((float(t), self._object, f"{outcome.state}: {outcome.message}"))

@@ -22,6 +22,7 @@ import time
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
+from pydrake.systems.sensors import ImageRgba8U
 
 from youbot_drake import ticks
 from youbot_drake.autonomy.mission.localize import LocalizeSettings, is_localized
@@ -50,6 +51,10 @@ class Readings:
     camera_yaw: float = float("nan")
     camera_points: np.ndarray | None = None
     capture_count: float = 0.0
+    # With both tables (ManipulationSettings.tables "all"): a function giving the camera's
+    # colour image (the packed table's objects are told apart by colour), evaluated only when
+    # a Look takes a frame.
+    camera_color: object = None
 
 
 @dc.dataclass(frozen=True)
@@ -151,7 +156,7 @@ MissionView, for the harness's views; computed from the state when read).
 
     With `manipulation` (a mission.manipulate.Tools), also inputs `grasp_status` (the grasp
     controller's GraspStatus), `youbot.camera_yaw_measured` [1], `camera.points` [3 N],
-    `camera.capture_count` [1], and outputs `grasp_request` (a GraspRequest),
+    `camera.capture_count` [1] (and `camera.color_image`, an ImageRgba8U, with both tables), and outputs `grasp_request` (a GraspRequest),
     `youbot.camera_yaw_command` [1], `camera.view_angle` [1], `camera.capture` [1]. Every output
     but `view` is a copy of its state."""
 
@@ -188,6 +193,9 @@ MissionView, for the harness's views; computed from the state when read).
             index = self.DeclareDiscreteState([float(getattr(camera, field))])
             self.DeclareStateOutputPort(name, index)
             self._camera[name] = (index, field)
+        self._color = None
+        if manipulation.settings.tables == "all":
+            self._color = self.DeclareAbstractInputPort("camera.color_image", AbstractValue.Make(ImageRgba8U(1, 1)))
 
     def mission(self, context) -> Mission:
         """The mission's state in a context (for progress reports and tests; read only)."""
@@ -202,6 +210,8 @@ MissionView, for the harness's views; computed from the state when read).
             camera_yaw, points, count = (port.Eval(context) for port in self._encoders)
             readings = dc.replace(readings, grasp=self._grasp_status.Eval(context), camera_yaw=float(camera_yaw[0]),
                                   camera_points=points, capture_count=float(count[0]))
+            if self._color is not None:
+                readings.camera_color = lambda: np.asarray(self._color.Eval(context).data)
         mission.tick(context.get_time(), readings, self._settings, self._tools)
         state.get_mutable_abstract_state(self._goal).set_value(mission.goal)
         if self._encoders:

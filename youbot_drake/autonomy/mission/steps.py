@@ -18,6 +18,8 @@ import math
 
 import numpy as np
 
+from youbot_drake.autonomy.perception.registration import point_colors
+
 
 @dc.dataclass(frozen=True)
 class LookSettings:
@@ -37,7 +39,9 @@ class CameraCommand:
 
 class Look:
     """Takes `shots` (mission.shots.Shot) in turn; `step` returns True when all are taken; `points_W` (k, 3) holds
-    what they saw (NaN-free)."""
+    what they saw (NaN-free). Given the colour image at each step, it also keeps each point's
+    colour (`colors`, (k, 3) in [0, 1], NaN where not known: perception.registration) and
+    where the camera stood when it saw it (`views_W`, (k, 3)); without it those stay NaN."""
 
     def __init__(self, shots, started_at: float):
         self.shots = list(shots)
@@ -45,6 +49,8 @@ class Look:
         self.shot_started = started_at
         self.requested_count = None
         self.points_W = np.zeros((0, 3))
+        self.colors = np.zeros((0, 3))
+        self.views_W = np.zeros((0, 3))
         self.camera_xy = None  # where the camera stood at the last shot (world)
 
     @property
@@ -52,9 +58,11 @@ class Look:
         return self.index >= len(self.shots)
 
     def step(self, t: float, camera: CameraCommand, camera_yaw_measured: float, capture_count: float, points_S,
-             pose, kinematics, s: LookSettings = LookSettings()) -> bool:
+             pose, kinematics, s: LookSettings = LookSettings(), color_image=None) -> bool:
         """One tick: steer the camera (mutates `camera`), capture, collect. `pose` is the
-        estimated base pose (x, y, yaw); `kinematics.camera_in_world(yaw, pose)` the camera's."""
+        estimated base pose (x, y, yaw); `kinematics.camera_in_world(yaw, pose)` the camera's.
+        `color_image`: None, or a function giving the camera's colour image (called only when a
+        frame has come: the image is large)."""
         if self.done:
             return True
         shot = self.shots[self.index]
@@ -69,9 +77,15 @@ class Look:
             return self.done
         if capture_count != self.requested_count:
             points = np.asarray(points_S, dtype=float).reshape(3, -1).T
-            points = points[np.all(np.isfinite(points), axis=1)]
+            seen = np.all(np.isfinite(points), axis=1)
+            colors = np.full((len(points), 3), np.nan)
+            if color_image is not None:
+                colors = point_colors(points, color_image(), shot.view_angle_rad)
+            points = points[seen]
             X_WS = kinematics.camera_in_world(camera_yaw_measured, pose)
             self.points_W = np.vstack([self.points_W, X_WS.multiply(points.T).T])
+            self.colors = np.vstack([self.colors, colors[seen]])
+            self.views_W = np.vstack([self.views_W, np.tile(X_WS.translation(), (len(points), 1))])
             self.camera_xy = X_WS.translation()[:2].copy()
             self._next(t)
         elif t - self.shot_started > s.timeout_s + s.settle_s:

@@ -33,6 +33,10 @@ TRANSITIONS = (
     Transition("fetch", "at_object", "pick"),
     Transition("fetch", "nothing_left", "done"),
     Transition("fetch", "unload", "unstage"),
+    # Both tables (mission/packed.py): the easy table done, the packed one is modelled next,
+    # and again after every pick from it.
+    Transition("fetch", "next_table", "model_table"),
+    Transition("fetch", "remodel", "model_table"),
     Transition("pick", "grasped", "carry"),
     Transition("pick", "to_platform", "stage"),
     Transition("pick", "missed", "fetch"),

@@ -57,7 +57,9 @@ class ObjectEstimate:
     rotation R_WO (3, 3), the object's axes in the world as columns, the third along a box's
     length (its size is (0.05, 0.05, length)) or a cylinder's axis. Estimates from coloured
     points (segmentation.py) also give color_rgb, the segment's median colour in [0, 1], and
-    fit_rms_m, the points' rms distance to the fitted surface; None when not known.
+    fit_rms_m, the points' rms distance to the fitted surface, and size_m, the fitted box's
+    sizes along its own axes (0.05, 0.05, length) or a cylinder's (diameter, diameter,
+    height); None when not known.
     """
 
     center_xyz: np.ndarray
@@ -71,6 +73,7 @@ class ObjectEstimate:
     rotation: np.ndarray | None = None
     color_rgb: tuple[float, float, float] | None = None
     fit_rms_m: float | None = None
+    size_m: tuple[float, float, float] | None = None
 
 
 KINDS = ("upright_box", "lying_box", "tilted_box", "cylinder")

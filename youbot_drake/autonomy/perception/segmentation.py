@@ -262,7 +262,7 @@ def _estimate(segment: _Segment, colors, table_top_z_m) -> ObjectEstimate:
         fit = segment.cylinder
         return ObjectEstimate(fit.center.copy(), fit.height_m, (fit.diameter_m, fit.diameter_m), "cylinder", 0.0,
                               n, lying=False, kind="cylinder", rotation=np.eye(3), color_rgb=color,
-                              fit_rms_m=fit.rms_m)
+                              fit_rms_m=fit.rms_m, size_m=(fit.diameter_m, fit.diameter_m, fit.height_m))
     return box_estimate(segment.box, table_top_z_m, n, color)
 
 
@@ -309,7 +309,7 @@ def box_estimate(fit: BoxFit, table_top_z_m: float, num_points: int, color=None)
     footprint = (float(np.ptp(along)), float(np.ptp(across)))
     return ObjectEstimate(fit.center.copy(), height, footprint, "box", float(yaw), num_points,
                           lying=kind == "lying_box", kind=kind, rotation=R.copy(), color_rgb=color,
-                          fit_rms_m=fit.rms_m)
+                          fit_rms_m=fit.rms_m, size_m=tuple(float(v) for v in fit.size_m))
 
 
 # match_objects: an object is the same when its centre moved less than this (m) ...

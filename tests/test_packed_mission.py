@@ -1,0 +1,146 @@
+"""The packed table's phases (mission/packed.py) stepped alone on a synthetic map: the planner
+and the grasp controller are played by the test, the table's model is house_2022's table 2 as
+segmentation estimates it (its ground truth, moved onto the synthetic table)."""
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+from pydrake.math import RollPitchYaw
+
+from youbot_drake.autonomy.manipulation.grasp_controller import GraspStatus
+from youbot_drake.autonomy.mission import packed
+from youbot_drake.autonomy.mission.manipulate import ManipulationSettings
+from youbot_drake.autonomy.mission.state_machine import Mission, Readings
+from youbot_drake.autonomy.mission.transitions import next_phase
+from youbot_drake.autonomy.perception.objects import ObjectEstimate
+from youbot_drake.autonomy.planning.planner import PlannerStatus
+from youbot_drake.station.scenario import load_scenario
+from synthetic_maps import TABLE_XY, room_with_table
+
+S = ManipulationSettings(tables="all")
+
+
+def table_2_estimates():
+    """Table 2's objects as full-pose estimates (kind, rotation, sizes), on the synthetic table."""
+    scenario = load_scenario("house_2022")
+    (table,) = (t for t in scenario.house.tables if t.name == "Table2")
+    shift = np.array([*(TABLE_XY - table.center_xy), 0.0])
+    out = []
+    for o in (o for o in scenario.house.objects if o.table == "Table2"):
+        R = RollPitchYaw(np.radians(o.rpy_deg)).ToRotationMatrix().matrix()
+        tilt = math.degrees(math.acos(min(1.0, abs(R[2, 2]))))
+        kind = "cylinder" if o.shape == "cylinder" else "upright_box" if tilt < 15 else \
+            "lying_box" if tilt > 75 else "tilted_box"
+        top = np.abs(R[2]) @ (np.array(o.size_m) / 2) * 2
+        out.append((o.name, ObjectEstimate(np.array(o.xyz_m) + shift, float(top), tuple(o.size_m[:2]), o.shape, 0.0,
+                                           200, lying=kind == "lying_box", kind=kind, rotation=R,
+                                           size_m=tuple(o.size_m))))
+    return out
+
+
+class PackedBench:
+    """The mission in fetch with the packed table its source, its model made; the target is elsewhere."""
+
+    def __init__(self):
+        self.grid = room_with_table()
+        self.mission = Mission(manipulate=True)
+        m = self.mission.manipulation
+        m.tables = [SimpleNamespace(center_xy=TABLE_XY), SimpleNamespace(center_xy=np.array([-1.5, 1.5]))]
+        m.source = m.packed = 0
+        m.target = 1
+        self.names, estimates = zip(*table_2_estimates())
+        m.objects = list(estimates)
+        m.objects_seen = list(estimates)
+        m._packed_present = set(range(len(estimates)))
+        m.packed_models = 1
+        self.mission.phase = "fetch"
+        self.tools = SimpleNamespace(settings=S, kinematics=None)
+        self.t = 0.0
+        self.planner = PlannerStatus(0, "idle")
+        self.arm = GraspStatus()
+
+    @property
+    def m(self):
+        return self.mission.manipulation
+
+    def tick(self):
+        r = Readings(np.array([1.0, 1.2, -math.pi / 2]), np.zeros(9), self.grid, self.planner, grasp=self.arm)
+        self.mission.tick(self.t, r, None, self.tools)
+        self.t += 0.05
+        return self.mission.phase
+
+    def planner_says(self, state):
+        self.planner = PlannerStatus(self.mission.goal.id, state)
+
+    def arm_says(self, state, message=""):
+        self.arm = GraspStatus(self.mission.grasp_request.id, state, message)
+
+
+def test_the_free_lying_box_is_picked_first_with_its_four_neighbours_as_obstacles():
+    bench = PackedBench()
+    assert bench.tick() == "fetch"
+    m = bench.m
+    assert bench.names[m._object] == "purpleRectangle"
+    assert m._option.kind == "side"
+    assert bench.mission.goal.kind == "pose"
+    bench.planner_says("arrived")
+    assert bench.tick() == "pick"
+    bench.tick()
+    request = bench.mission.grasp_request
+    assert request.kind == "pick" and request.grasp_kind == "side"
+    assert len(request.obstacles) == 4 and request.object_box is not None
+    assert request.target_xyz == tuple(float(v) for v in m._option.target_W)
+    assert math.isclose(request.object_width_m, m._option.width_m)
+    bench.arm_says("held", "held at 49 mm")
+    assert bench.tick() == "carry"
+    assert m._remodel  # the table is modelled again before the next pick
+
+
+def test_a_plan_the_controller_refuses_is_not_tried_again_and_with_no_free_grasp_left_each_object_says_why():
+    bench = PackedBench()
+    bench.tick()
+    bench.planner_says("arrived")
+    bench.tick()
+    bench.tick()
+    first = bench.m._option
+    bench.arm_says("failed", "the approach comes 2 mm from an obstacle")
+    assert bench.tick() == "fetch"
+    assert not bench.m._remodel  # no arm motion was made: the model holds
+    assert first in bench.m._failed_options[bench.m._object]
+    for _ in range(400):  # every pick refused: the lying box's other free options in turn
+        if bench.mission.phase == "done":
+            break
+        if bench.mission.goal.kind == "pose" and bench.planner.goal_id != bench.mission.goal.id:
+            bench.planner_says("arrived")
+        request = bench.mission.grasp_request
+        if request.id != bench.arm.request_id:
+            bench.arm_says("failed" if request.kind == "pick" else "at_rest", "refused")
+        bench.tick()
+    m = bench.m
+    assert bench.mission.phase == "done"
+    assert m.placed == 0 and not m._remodel
+    reasons = {bench.names[i]: why for i, why in m.given_up.items()}
+    assert set(reasons) == set(bench.names)
+    assert "blocked by" in reasons["whiteRectangle"]
+    assert "failed" in reasons["purpleRectangle"] or "grasps missed" in reasons["purpleRectangle"]
+
+
+def test_with_both_tables_the_easy_table_done_leads_to_the_packed_one_and_a_pick_to_a_new_model():
+    assert next_phase("fetch", "next_table") == "model_table"
+    assert next_phase("fetch", "remodel") == "model_table"
+    bench = PackedBench()
+    m = bench.m
+    m.source, m._remodel = 0, True
+    assert bench.tick() == "model_table"
+    assert len(m._views) == S.model_views  # the room is open all round
+
+
+def test_view_poses_go_round_the_table_from_the_robots_side():
+    grid = room_with_table()
+    poses = packed.view_poses(grid, np.array([1.0, 1.5, 0.0]), TABLE_XY, 1.1, 3)
+    assert len(poses) == 3
+    assert np.allclose(poses[0][:2], TABLE_XY + [0.0, 1.1])
+    for p in poses:
+        assert math.isclose(np.linalg.norm(p[:2] - TABLE_XY), 1.1)
+        assert abs(math.remainder(p[2] - math.atan2(*(TABLE_XY - p[:2])[::-1]), 2 * math.pi)) < 1e-9

@@ -1,0 +1,280 @@
+"""The packed table (milestone 2.ii, `ManipulationSettings.tables == "all"`): after the easy
+table's objects, those of the table whose objects stand packed together.
+
+The steps, on the manipulation phases' memory (`Manipulation`, mission/manipulate.py, which
+calls in here where the source is the packed table):
+- next_table: once the easy table is done, the packed table becomes the source: view poses
+  evenly round it (`view_poses`), the first on the robot's side;
+- model_table: a Look from each, keeping each point's colour and where the camera stood, and
+  the points segmented into objects with their full poses (perception.segmentation: touching
+  objects fall apart by colour and geometry; boxes upright, lying or tilted). Modelled again
+  after every pick (the neighbours may have moved; a missed grasp may have pushed them):
+  `match_objects` keeps each object's index, an object not seen again is given up, a new one
+  added;
+- fetch: the pick order of the objects on the table (manipulation.grasps: the most accessible
+  first), each object's box from its estimate and its neighbours' boxes; the first free grasp
+  option with a clear docked base pose at the option's reach; the drive there. When no object
+  left has a free option, each is given up with the reason (which neighbours block it, or that
+  the base cannot stand for its free options) and the mission goes on to its end;
+- pick: the grasp controller's pick of that option (its kind, approach, target and width),
+  with the other objects' boxes as obstacles and the object's own box. A plan the controller
+  refuses (state "failed": no arm motion was made) marks that option failed and the next is
+  tried without modelling again.
+Carrying and placing are the easy table's (the place spots are planned for any object).
+
+Only the side grasp by default (`ManipulationSettings.packed_grasp_kinds`): the place plan's
+base poses stand at the side grasp's reach, and an object held with the top grasp keeps that
+grasp's pitch down to its place, which those poses do not reach.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.math import RotationMatrix
+
+from youbot_drake.autonomy.manipulation import grasps
+from youbot_drake.autonomy.manipulation.base_placement import base_pose_beside
+from youbot_drake.autonomy.manipulation.kinematics import ObstacleBox
+from youbot_drake.autonomy.manipulation.pick_and_place import GRASP_KINDS
+from youbot_drake.autonomy.mission.base_poses import cheapest, costs_from, docking, facing, passable_floor
+from youbot_drake.autonomy.mission.shots import table_shots
+from youbot_drake.autonomy.mission.steps import Grasp
+from youbot_drake.autonomy.perception.segmentation import match_objects, segment_objects
+from youbot_drake.autonomy.perception.tables import TABLE_DIAMETER_M, TABLE_HEIGHT_M
+
+# The points a model keeps: within this of the table's centre (m; its rim and a few cm for the
+# views' error), and no higher than this above its top (m; the tallest object is 0.14 m).
+MODEL_RADIUS_M = TABLE_DIAMETER_M / 2 + 0.03
+MODEL_MAX_HEIGHT_M = 0.3
+
+
+def view_poses(grid, pose, table_xy, view_distance_m: float, views: int) -> list:
+    """`views` poses evenly round a table, `view_distance_m` from its centre and facing it, the
+    first on the robot's side; each on floor the robot can reach from `pose`, or as near its
+    side as is (within 0.6 rad), else left out."""
+    costs = costs_from(grid, pose)
+    table_xy = np.asarray(table_xy, dtype=float)
+    a0 = math.atan2(pose[1] - table_xy[1], pose[0] - table_xy[0])
+    poses = []
+    for k in range(views):
+        for da in (0.0, 0.3, -0.3, 0.6, -0.6):
+            a = a0 + 2 * math.pi * k / views + da
+            p = table_xy + view_distance_m * np.array([math.cos(a), math.sin(a)])
+            if cheapest(grid, costs, p[None])[0] is not None:
+                poses.append(facing(p, table_xy))
+                break
+    return poses
+
+
+def estimate_box(o) -> ObstacleBox:
+    """An ObjectEstimate's box (world): its fitted sizes and rotation when it has them, else its
+    footprint along its yaw and its height."""
+    size = o.size_m if o.size_m is not None else (*o.footprint_m, o.height_m)
+    R = o.rotation if o.rotation is not None else RotationMatrix.MakeZRotation(o.yaw_rad).matrix()
+    return ObstacleBox.of(o.center_xyz, R, np.asarray(size, dtype=float) / 2)
+
+
+def docked_for(grid, passable, table_xy, option, staging_m: float, min_clearance_m: float):
+    """A base pose (x, y, yaw) for a grasp option, the arm's J0 axis at the option's kind's reach
+    back along its approach, left side then right, and its staging point; None if none is clear."""
+    reach = GRASP_KINDS[option.kind][0].base_reach_m
+    for side in ("left", "right"):
+        try:
+            base = base_pose_beside(table_xy, option.target_W[:2], option.approach_yaw_rad, reach_m=reach, side=side)
+        except ValueError:
+            continue
+        pose = base.as_array()
+        staging = docking(grid, passable, pose, table_xy, staging_m, min_clearance_m)
+        if staging is not None:
+            return pose, staging
+    return None
+
+
+def describe(m, i: int) -> str:
+    o = m.objects[i]
+    return f"{i} ({o.kind or o.shape})"
+
+
+def next_table(m, t, r, tools) -> bool:
+    """Whether the packed table comes next (both tables asked for, one found and not yet the
+    source); if so it becomes the source, with its view poses planned."""
+    s = tools.settings
+    if s.tables != "all" or m.packed is None or m.source == m.packed:
+        return False
+    table = m.tables[m.packed]
+    views = view_poses(r.grid, r.pose, table.center_xy, s.view_distance_m, s.model_views)
+    if not views:
+        m._note(t, f"packed table {m.packed}: no view point reachable: its objects stay there")
+        return False
+    m.source = m.packed
+    m._views = views
+    m._packed_points = None
+    m._option = None
+    m._note(t, f"the easy table is done: on to the packed table {m.packed}, modelled from {len(views)} sides")
+    return True
+
+
+def model_table(m, t, r, tools, mission):
+    """The packed table's model_table phase (see the module)."""
+    s = tools.settings
+    table = m.tables[m.source]
+    if m._step is None:
+        if not m._views:
+            return _build_model(m, t)
+        m._step = m._go(mission, m._views.pop(0))
+    visit = m._visit(t, r, mission, tools, lambda pose: table_shots(pose, table.center_xy, s.table_view_angle_rad))
+    if visit == "unreachable":
+        m._note(t, f"packed table {m.source}: a view point is unreachable")
+    elif visit == "seen":
+        look = m._step
+        d = np.hypot(*(look.points_W[:, :2] - np.asarray(table.center_xy)).T)
+        keep = (d <= MODEL_RADIUS_M) & (look.points_W[:, 2] <= TABLE_HEIGHT_M + MODEL_MAX_HEIGHT_M)
+        seen = (look.points_W[keep], look.colors[keep], look.views_W[keep])
+        m._packed_points = seen if m._packed_points is None else tuple(
+            np.vstack([a, b]) for a, b in zip(m._packed_points, seen))
+        m._step = None
+    return None
+
+
+def _build_model(m, t):
+    """The objects in the points the views gathered, matched with the last model's."""
+    if m._packed_points is None:
+        current = []
+    else:
+        points, colors, views = m._packed_points
+        current = segment_objects(points, colors, TABLE_HEIGHT_M, views_W=views)
+    m._packed_points = None
+    m.packed_models += 1
+    if m.packed_models == 1:
+        m._packed_present = set(range(len(m.objects), len(m.objects) + len(current)))
+        m.objects.extend(current)
+        m.objects_seen.extend(current)
+        new = sorted(m._packed_present)
+    else:
+        present = {i for i in m._packed_present if m.objects[i] is not None}
+        previous = [o if i in present else None for i, o in enumerate(m.objects)]
+        pairs = match_objects(previous, current)
+        matched = {i for i, _ in pairs}
+        for i, j in pairs:
+            m.objects[i] = current[j]
+        for i in sorted(present - matched):
+            m._note(t, f"object {describe(m, i)}: not seen where it was when the table was modelled again: given up")
+            m._give_up(i, "not seen when the packed table was modelled again")
+        new = []
+        for j in sorted(set(range(len(current))) - {j for _, j in pairs}):
+            m.objects.append(current[j])
+            m.objects_seen.append(current[j])
+            new.append(len(m.objects) - 1)
+        m._packed_present = matched | set(new)
+    m._note(t, f"packed table (model {m.packed_models}): {len(current)} objects: " + "; ".join(
+        f"{describe(m, i)} at ({m.objects[i].center_xyz[0]:.3f}, {m.objects[i].center_xyz[1]:.3f})"
+        for i in sorted(m._packed_present)) + (f" (new: {new})" if m.packed_models > 1 and new else ""))
+    if m.packed_models == 1 and not current:
+        return "no_objects"
+    return "objects_found" if m.target is not None else "modelled"
+
+
+def fetch(m, t, r, tools, mission):
+    """The packed table's fetch phase (see the module)."""
+    s = tools.settings
+    if m._step is None:
+        if m._remodel:
+            m._remodel = False
+            table = m.tables[m.source]
+            m._views = view_poses(r.grid, r.pose, table.center_xy, s.view_distance_m, s.model_views)
+            m._packed_points = None
+            if m._views:
+                return "remodel"
+            m._note(t, "packed table: no view point reachable to model it again: going on with the last model")
+        choice = _choose(m, t, r, tools)
+        if choice is None:
+            if m.staged:
+                return "unload"
+            return "nothing_left" if m._arm_rested(r) else None
+        m._object, m._option, (base, staging) = choice
+        m._step = m._go(mission, base, staging)
+    status = m._drive(r)
+    if status is None:
+        return None
+    m._step = None
+    if status == "unreachable":
+        m._note(t, f"object {describe(m, m._object)}: the base pose of its {m._option.kind} grasp from "
+                   f"{math.degrees(m._option.approach_yaw_rad):.0f} deg is unreachable")
+        m._failed_options.setdefault(m._object, []).append(m._option)
+        return None
+    return "at_object"
+
+
+def _choose(m, t, r, tools):
+    """(index, GraspOption, (base, staging)) of the next object to pick, or None (the objects
+    left given up, each with its reason)."""
+    s = tools.settings
+    if s.max_objects is not None and m.placed + len(m.staged) >= s.max_objects:
+        return None
+    left = set(m._left(s))
+    if m._spots is not None and m._next_spot >= len(m._spots):
+        if left:
+            m._note(t, f"no place spot left on the target table: {len(left)} objects stay on the packed table")
+            for i in left:
+                m._give_up(i, "no place spot left on the target table")
+        return None
+    table = m.tables[m.source]
+    present = sorted(i for i in m._packed_present if m.objects[i] is not None)
+    objects = [(estimate_box(m.objects[i]), m.objects[i].shape) for i in present]
+    order = grasps.pick_order(objects, table.center_xy, TABLE_HEIGHT_M, TABLE_DIAMETER_M / 2, s.packed_grasp_kinds)
+    passable = passable_floor(r.grid)
+    unplaceable = {}
+    for e in order:
+        i = present[e.index]
+        if i not in left:
+            continue
+        failed = m._failed_options.get(i, [])
+        free = [o for o in e.free if o not in failed]
+        for option in free:
+            docked = docked_for(r.grid, passable, table.center_xy, option, s.staging_m, s.min_clearance_m)
+            if docked is not None:
+                return i, option, docked
+        if free:
+            unplaceable[i] = len(free)
+    for e in order:
+        i = present[e.index]
+        if i not in left:
+            continue
+        if i in unplaceable:
+            why = f"no clear base pose for any of its {unplaceable[i]} free grasps"
+        elif m._failed_options.get(i):
+            why = f"every free grasp failed ({len(m._failed_options[i])} tried)"
+        elif e.blocking:
+            why = "no free grasp: blocked by " + ", ".join(describe(m, present[j]) for j in sorted(e.blocking))
+        else:
+            why = "no grasp the base can stand beside the table for"
+        m._note(t, f"object {describe(m, i)}: {why}: given up")
+        m._give_up(i, why)
+    return None
+
+
+def start_pick(m, t, r, tools, mission) -> None:
+    """The grasp controller's pick of the chosen option, the other objects on the table as obstacles."""
+    i, option = m._object, m._option
+    m.grasp_attempts += 1
+    m.attempts[i] = m.attempts.get(i, 0) + 1
+    obstacles = tuple(estimate_box(m.objects[j]) for j in sorted(m._packed_present)
+                      if j != i and m.objects[j] is not None)
+    m._note(t, f"object {describe(m, i)}: {option.kind} grasp from {math.degrees(option.approach_yaw_rad):.0f} deg, "
+               f"{option.width_m * 1e3:.0f} mm across, {len(obstacles)} neighbours as obstacles")
+    m._step = Grasp(mission.grasp("pick", base_pose=r.pose, target_xyz=option.target_W,
+                                  approach_yaw_rad=option.approach_yaw_rad, object_width_m=option.width_m,
+                                  table_top_z_m=TABLE_HEIGHT_M, grasp_kind=option.kind, obstacles=obstacles,
+                                  object_box=estimate_box(m.objects[i])))
+
+
+def after_pick(m, outcome) -> None:
+    """A pick of the packed table is over: model the table again before the next, unless no
+    arm motion was made (the controller refused the plan: that option is marked failed)."""
+    if outcome.state == "failed":
+        m._failed_options.setdefault(m._object, []).append(m._option)
+        m._remodel = False
+    else:
+        m._remodel = True
