@@ -156,6 +156,37 @@ def test_table_2s_most_accessible_object_is_the_short_lying_box_from_the_north(t
     assert all("purpleRectangle" not in (list(rest)[j] for j in e.blocking) for e in again)
 
 
+def test_pads_push_a_low_cylinder_aside_but_not_a_box_a_deep_one_or_one_under_the_palm():
+    box = ObstacleBox.of([0.0, 0.0, TABLE_TOP_Z + 0.03], np.eye(3), [0.025, 0.025, 0.03])
+    option = grasps.GraspOption("side", 0.0, box.center, 0.05)  # moving in along +x; pads at y = +/-0.041
+    cylinder = ObstacleBox.of([0.0, 0.062, TABLE_TOP_Z + 0.05], np.eye(3), [0.025, 0.025, 0.05])  # 10 mm into a pad
+    deep = ObstacleBox.of([0.0, 0.045, TABLE_TOP_Z + 0.05], np.eye(3), [0.025, 0.025, 0.05])  # 27 mm into it
+    short = ObstacleBox.of([0.0, -0.062, TABLE_TOP_Z + 0.015], np.eye(3), [0.025, 0.025, 0.015])  # pushed high on it
+    palm = ObstacleBox.of([-0.07, 0.0, TABLE_TOP_Z + 0.05], np.eye(3), [0.025, 0.025, 0.05])  # under the palm
+    neighbours = [cylinder, cylinder, deep, short, palm]
+    shapes = ["cylinder", "box", "cylinder", "cylinder", "cylinder"]
+    blocking, pushed = grasps.pushed_aside(option, neighbours, shapes, TABLE_TOP_Z)
+    assert pushed == [0] and blocking == [1, 2, 3, 4]
+    assert sorted(blocking + pushed) == grasps.blockers(option, neighbours, TABLE_TOP_Z)
+
+
+def test_with_the_short_lying_box_gone_the_tilted_box_is_taken_pushing_the_cylinders_aside(table2):
+    rest = {n: v for n, v in table2.items() if n != "purpleRectangle"}
+    names = list(rest)
+    order = grasps.pick_order(list(rest.values()), TABLE2, TABLE_TOP_Z, kinds=("side",))
+    first = order[0]
+    assert names[first.index] == "whiteRectangle" and not first.free
+    ((option, pushed),) = first.pushing
+    assert round(math.degrees(option.approach_yaw_rad)) == -90  # from the north, the fingers across its vertical faces
+    assert sorted(names[j] for j in pushed) == ["purpleCylinder", "yellowCylinder"]
+    # With it gone too, both cylinders are free from the north; the long lying box waits (no base pose).
+    again = {n: v for n, v in rest.items() if n != "whiteRectangle"}
+    names = list(again)
+    free = {names[e.index] for e in grasps.pick_order(list(again.values()), TABLE2, TABLE_TOP_Z, kinds=("side",))
+            if e.free}
+    assert free == {"purpleCylinder", "yellowCylinder"}
+
+
 # ---------------------------------------------------------------- IK: the top grasp and lying boxes
 
 

@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from PIL import Image
 
 from youbot_drake.evaluation.true_map import true_map
@@ -71,3 +72,29 @@ def test_a_map_without_three_tables_stops_the_mission_with_a_clear_message(tmp_p
     assert "Traceback" not in result.stderr
     m = json.loads((out / "metrics.json").read_text())
     assert m["phases"][-1][1] == "failed" and m["objects_placed"] == 0
+
+
+@pytest.mark.slow
+def test_from_a_map_beside_the_packed_table_its_free_lying_box_is_picked_and_placed_on_the_target_table(tmp_path):
+    """Milestone 2.ii's first step: the robot stands 1.1 m north of table 2, models it from three
+    sides with colours, picks the object the pick order frees first (the short lying box) with
+    the other four as obstacles, and puts it down on the target table."""
+    scenario = load_scenario("house_2022")
+    scenario.robot_start.xy_m = [-1.0, -4.9]
+    scenario.robot_start.yaw_deg = -90.0
+    options = ExploreOptions(localization="gps", max_sim_time_s=500.0, quiet=True,
+                             manipulate=ManipulationSettings(max_objects=1, tables="packed"),
+                             initial_grid=OccupancyGrid.from_ros_map(MAP))
+    m = run_exploration(scenario, tmp_path, options)
+    log = "\n".join(f"{t:.1f} {text}" for t, text in m["mission_log"])
+    assert m["phases"][-1][1] == "done", log
+    assert m["failure"] is None, log
+    assert m["packed_table_models"] == 1
+    moved = [name for name, o in m["object_outcomes"].items() if o["where"] == "target"]
+    assert moved == ["purpleRectangle"], log
+    assert m["object_outcomes"]["purpleRectangle"]["mission"]["left_because"] == "placed"
+    assert m["objects_dropped"] == 0 and m["objects_knocked_over"] == 0
+    assert m["objects_unmatched"] == 0  # five estimates, each of one object
+    assert all(o["where"] == "Table2" for name, o in m["object_outcomes"].items()
+               if o["table"] == "Table2" and name not in moved)
+    assert m["collisions"] == 0

@@ -77,6 +77,9 @@ class Accessibility:
     options: tuple
     free: tuple
     blocking: frozenset
+    # Options only upright cylinders stand in the way of, which the pads push aside
+    # (`pushed_aside`): (option, frozenset of the pushed neighbours' indices) pairs.
+    pushing: tuple = ()
 
 
 def object_kind(box: ObstacleBox, shape: str) -> str:
@@ -214,6 +217,13 @@ def blockers(option: GraspOption, neighbours, table_top_z: float, approach_m: fl
     the strip each open pad sweeps from the pre-grasp to the grasp (higher than the pads'
     bottom) or under the palm at the grasp (higher than its lowest edge), footprints grown by
     `margin_m`. Conservative: the pads are taken at the grasp's height all along."""
+    return [i for i, (in_pads, under_palm) in enumerate(_hits(option, neighbours, table_top_z, approach_m, margin_m))
+            if in_pads or under_palm]
+
+
+def _sweep(option: GraspOption, table_top_z: float, approach_m: float | None):
+    """The open pads' swept strips (two rectangles, 4 x 2 each), their bottom (world z), the
+    palm's rectangle at the grasp, its lowest edge (world z)."""
     grasp = GRASP_KINDS[option.kind][0]
     approach_m = grasp.approach_m if approach_m is None else approach_m
     p = grasp.pitch_down_rad
@@ -230,14 +240,63 @@ def blockers(option: GraspOption, neighbours, table_top_z: float, approach_m: fl
     palm_back, palm_up = _palm_reach_m(p)
     palm_depth = (PALM_FAR_M - PALM_NEAR_M) * math.cos(p) + 2 * PALM_HALF_THICKNESS_M * math.sin(p)
     palm = _rectangle(tip - b * (palm_back + palm_depth / 2), b, palm_depth / 2, PALM_HALF_WIDTH_M)
+    return pads, pad_bottom, palm, tip_z + palm_up
+
+
+def _hits(option: GraspOption, neighbours, table_top_z: float, approach_m: float | None, margin_m: float):
+    """(in the pads' strips, under the palm) for each neighbour (see blockers)."""
+    pads, pad_bottom, palm, palm_bottom = _sweep(option, table_top_z, approach_m)
     out = []
-    for i, other in enumerate(neighbours):
+    for other in neighbours:
         shape, top = footprint(other, margin_m), _top_z(other) + margin_m
         in_pads = top > pad_bottom and any(_convex_overlap(pad, shape) for pad in pads)
-        under_palm = top > tip_z + palm_up and _convex_overlap(palm, shape)
-        if in_pads or under_palm:
-            out.append(i)
+        under_palm = top > palm_bottom and _convex_overlap(palm, shape)
+        out.append((in_pads, under_palm))
     return out
+
+
+# Pushing aside: an upright cylinder that only an open pad's strip enters (not the palm) is
+# pushed aside by the pad on its way in, not a blocker, if the pad enters it by no more than
+# PUSH_MAX_DEPTH_M and below PUSH_MAX_HEIGHT_FRACTION of its height (low on it, it slides; high,
+# it would tip). Measured in the station (house_2022, table 2, its short lying box taken away):
+# the side grasp of the tilted box from the north, its pads entering the cylinders either side
+# by up to 20 mm and 14 mm at 15-40 mm above the table top, held it; the cylinders slid 17-18
+# mm, neither tipped, the lying box behind them moved 8 mm.
+PUSH_MAX_DEPTH_M = 0.022
+PUSH_MAX_HEIGHT_FRACTION = 0.5
+
+
+def _depth_into(rectangle: np.ndarray, center_xy, radius_m: float) -> float:
+    """How far a rectangle (4 x 2 corners, in order) reaches into a circle (m; negative: apart)."""
+    c = rectangle.mean(axis=0)
+    u = rectangle[0] - rectangle[1]
+    v = rectangle[1] - rectangle[2]
+    half = np.array([np.linalg.norm(u), np.linalg.norm(v)]) / 2
+    local = np.array([(np.asarray(center_xy) - c) @ (u / (2 * half[0])), (np.asarray(center_xy) - c) @ (v / (2 * half[1]))])
+    outside = np.maximum(np.abs(local) - half, 0.0)
+    if not outside.any():
+        return radius_m + float(np.min(half - np.abs(local)))
+    return radius_m - float(np.linalg.norm(outside))
+
+
+def pushed_aside(option: GraspOption, neighbours, shapes, table_top_z: float, approach_m: float | None = None,
+                 margin_m: float = 0.003) -> tuple[list[int], list[int]]:
+    """(blocking, pushed): the neighbours in the way of a grasp option (as `blockers`), split
+    into those the open pads would push aside (upright cylinders, see PUSH_MAX_DEPTH_M) and
+    the rest. `shapes`: each neighbour's "box" or "cylinder"."""
+    pads, pad_bottom, _, _ = _sweep(option, table_top_z, approach_m)
+    blocking, pushed = [], []
+    for i, ((in_pads, under_palm), other) in enumerate(zip(_hits(option, neighbours, table_top_z, approach_m,
+                                                                   margin_m), neighbours)):
+        if not (in_pads or under_palm):
+            continue
+        height = _top_z(other) - table_top_z
+        pushable = (shapes[i] == "cylinder" and not under_palm
+                    and pad_bottom - table_top_z < PUSH_MAX_HEIGHT_FRACTION * height
+                    and max(_depth_into(pad, other.center[:2], other.half_sizes_m[0]) for pad in pads)
+                    <= PUSH_MAX_DEPTH_M)
+        (pushed if pushable else blocking).append(i)
+    return blocking, pushed
 
 
 def standable(option: GraspOption, table_xy, table_radius_m: float) -> bool:
@@ -261,29 +320,33 @@ def accessibility(objects, table_xy, table_top_z: float, table_radius_m: float =
     out = []
     for i, (box, shape) in enumerate(objects):
         others = [o for j, (o, _) in enumerate(objects) if j != i]
+        shapes = [s for j, (_, s) in enumerate(objects) if j != i]
         index_of = [j for j in range(len(objects)) if j != i]
         options = grasp_options(box, shape, table_top_z, kinds)
-        free, blocking = [], set()
+        free, blocking, pushing = [], set(), []
         for option in options:
             if not standable(option, table_xy, table_radius_m):
                 continue
-            hit = blockers(option, others, table_top_z)
-            blocking.update(index_of[k] for k in hit)
-            if not hit:
+            hit, pushed = pushed_aside(option, others, shapes, table_top_z)
+            blocking.update(index_of[k] for k in hit + pushed)
+            if not hit and not pushed:
                 free.append(option)
-        out.append(Accessibility(i, tuple(options), tuple(free), frozenset(blocking)))
+            elif not hit:
+                pushing.append((option, frozenset(index_of[k] for k in pushed)))
+        out.append(Accessibility(i, tuple(options), tuple(free), frozenset(blocking), tuple(pushing)))
     return out
 
 
 def pick_order(objects, table_xy, table_top_z: float, table_radius_m: float = 0.4,
                kinds=("side", "top")) -> list[Accessibility]:
     """The objects' accessibility, the most accessible first: those with a free option before
-    those with none, then the fewest neighbours in the way of its options, then the larger
-    share of its options free. Ties keep the order given. Pick the first, then order again
-    without it: its neighbours may come free."""
+    those with none, those whose pads would push neighbours aside (`pushing`) before those
+    with neither, then the fewest neighbours in the way of its options, then the larger share
+    of its options free. Ties keep the order given. Pick the first, then order again without
+    it: its neighbours may come free."""
     entries = accessibility(objects, table_xy, table_top_z, table_radius_m, kinds)
 
     def key(e: Accessibility):
-        return (not e.free, len(e.blocking), -len(e.free) / max(1, len(e.options)))
+        return (not e.free, not e.pushing, len(e.blocking), -len(e.free) / max(1, len(e.options)))
 
     return sorted(entries, key=key)

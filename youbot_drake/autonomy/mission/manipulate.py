@@ -108,6 +108,9 @@ class ManipulationSettings:
     # The grasp kinds tried on the packed table, the preferred first (pick_and_place.GRASP_KINDS;
     # mission/packed.py says why only the side grasp).
     packed_grasp_kinds: tuple[str, ...] = ("side",)
+    # With both tables, the place plan (made at the first carry, before the packed table is
+    # modelled) holds at least this many spots: the course's ten objects.
+    min_place_spots_all: int = 10
 
     def __post_init__(self):
         if self.tables not in TABLES:
@@ -159,6 +162,7 @@ class Manipulation:
         self._packed_present = set()  # indices of the objects its last model holds
         self._packed_points = None    # (points, colours, camera positions) of the views so far
         self._option = None       # the GraspOption of the object fetched from it
+        self._pushed = ()         # the neighbours its pads push aside (indices)
         self._failed_options = {}  # object index -> options the grasp controller refused
         self._remodel = False     # model it again before the next pick
 
@@ -548,7 +552,10 @@ class Manipulation:
         s = tools.settings
         if self._spots is None:
             target = self.tables[self.target]
-            self._spots = place_plan(r.grid, passable_floor(r.grid), target.center_xy, len(self.objects),
+            count = len(self.objects)
+            if s.tables == "all" and self.packed_models == 0:
+                count = max(count, s.min_place_spots_all)
+            self._spots = place_plan(r.grid, passable_floor(r.grid), target.center_xy, count,
                                      s.staging_m, s.min_clearance_m, s.place)
             self._note(t, f"target table: {len(self._spots)} place spots with a clear base pose")
         if self._next_spot < len(self._spots):

@@ -16,8 +16,10 @@ calls in here where the source is the packed table):
   option with a clear docked base pose at the option's reach; the drive there. When no object
   left has a free option, each is given up with the reason (which neighbours block it, or that
   the base cannot stand for its free options) and the mission goes on to its end;
+  Where no object has a free option, an option whose open pads only push upright cylinders
+  aside on their way in (grasps.pushed_aside: table 2's tilted box between its two cylinders);
 - pick: the grasp controller's pick of that option (its kind, approach, target and width),
-  with the other objects' boxes as obstacles and the object's own box. A plan the controller
+  with the other objects' boxes as obstacles (but those pushed aside) and the object's own box. A plan the controller
   refuses (state "failed": no arm motion was made) marks that option failed and the next is
   tried without modelling again.
 Carrying and placing are the easy table's (the place spots are planned for any object).
@@ -180,6 +182,8 @@ def fetch(m, t, r, tools, mission):
     """The packed table's fetch phase (see the module)."""
     s = tools.settings
     if m._step is None:
+        if s.max_objects is not None and m.placed + len(m.staged) >= s.max_objects:
+            return "nothing_left" if m._arm_rested(r) else None
         if m._remodel:
             m._remodel = False
             table = m.tables[m.source]
@@ -193,7 +197,7 @@ def fetch(m, t, r, tools, mission):
             if m.staged:
                 return "unload"
             return "nothing_left" if m._arm_rested(r) else None
-        m._object, m._option, (base, staging) = choice
+        m._object, m._option, m._pushed, (base, staging) = choice
         m._step = m._go(mission, base, staging)
     status = m._drive(r)
     if status is None:
@@ -208,8 +212,10 @@ def fetch(m, t, r, tools, mission):
 
 
 def _choose(m, t, r, tools):
-    """(index, GraspOption, (base, staging)) of the next object to pick, or None (the objects
-    left given up, each with its reason)."""
+    """(index, GraspOption, indices of the neighbours its pads push aside, (base, staging)) of
+    the next object to pick, or None (the objects left given up, each with its reason). A free
+    option first; where no object left has one, an option whose pads push upright cylinders
+    aside (grasps.pushed_aside)."""
     s = tools.settings
     if s.max_objects is not None and m.placed + len(m.staged) >= s.max_objects:
         return None
@@ -235,9 +241,24 @@ def _choose(m, t, r, tools):
         for option in free:
             docked = docked_for(r.grid, passable, table.center_xy, option, s.staging_m, s.min_clearance_m)
             if docked is not None:
-                return i, option, docked
+                return i, option, (), docked
         if free:
             unplaceable[i] = len(free)
+    for e in order:
+        i = present[e.index]
+        if i not in left:
+            continue
+        failed = m._failed_options.get(i, [])
+        for option, pushed in e.pushing:
+            if option in failed:
+                continue
+            docked = docked_for(r.grid, passable, table.center_xy, option, s.staging_m, s.min_clearance_m)
+            if docked is not None:
+                pushed = tuple(present[j] for j in sorted(pushed))
+                m._note(t, f"object {describe(m, i)}: no object has a free grasp: its pads push "
+                           f"{', '.join(describe(m, j) for j in pushed)} aside")
+                return i, option, pushed, docked
+            unplaceable[i] = unplaceable.get(i, 0) + 1
     for e in order:
         i = present[e.index]
         if i not in left:
@@ -260,8 +281,9 @@ def start_pick(m, t, r, tools, mission) -> None:
     i, option = m._object, m._option
     m.grasp_attempts += 1
     m.attempts[i] = m.attempts.get(i, 0) + 1
+    # The neighbours the pads push aside are no obstacles: the pads touch them.
     obstacles = tuple(estimate_box(m.objects[j]) for j in sorted(m._packed_present)
-                      if j != i and m.objects[j] is not None)
+                      if j != i and j not in m._pushed and m.objects[j] is not None)
     m._note(t, f"object {describe(m, i)}: {option.kind} grasp from {math.degrees(option.approach_yaw_rad):.0f} deg, "
                f"{option.width_m * 1e3:.0f} mm across, {len(obstacles)} neighbours as obstacles")
     m._step = Grasp(mission.grasp("pick", base_pose=r.pose, target_xyz=option.target_W,
