@@ -144,3 +144,34 @@ def test_view_poses_go_round_the_table_from_the_robots_side():
     for p in poses:
         assert math.isclose(np.linalg.norm(p[:2] - TABLE_XY), 1.1)
         assert abs(math.remainder(p[2] - math.atan2(*(TABLE_XY - p[:2])[::-1]), 2 * math.pi)) < 1e-9
+
+
+def test_a_look_keeps_each_points_colour_and_where_the_camera_stood():
+    from pydrake.math import RigidTransform
+
+    from youbot_drake.autonomy.mission.shots import Shot
+    from youbot_drake.autonomy.mission.steps import CameraCommand, Look, LookSettings
+
+    class Kin:  # the camera 0.2 m above the world's origin, looking along x
+        def camera_in_world(self, yaw, pose):
+            return RigidTransform([0.0, 0.0, 0.2])
+
+    points_S = np.array([[1.0, 0.0, 0.0], [np.nan, np.nan, np.nan], [1.0, 0.3, 0.0]]).T.ravel()  # ahead, none, left
+    image = np.zeros((4, 4, 4), np.uint8)
+    image[:, :2] = (255, 0, 0, 255)  # the left half red (the camera's y is left)
+    image[:, 2:] = (0, 0, 255, 255)  # the right half blue
+    look, camera = Look([Shot(0.0, math.pi / 4)], 0.0), CameraCommand()
+    settings = LookSettings(settle_s=0.0)
+    calls = []
+
+    def color():
+        calls.append(1)
+        return image
+
+    assert not look.step(0.0, camera, 0.0, 0.0, points_S, np.zeros(3), Kin(), settings, color_image=color)
+    assert not calls  # no frame yet: the image is not read
+    assert look.step(0.05, camera, 0.0, 1.0, points_S, np.zeros(3), Kin(), settings, color_image=color)
+    assert len(calls) == 1
+    assert np.allclose(look.points_W, [[1.0, 0.0, 0.2], [1.0, 0.3, 0.2]])
+    assert np.allclose(look.colors, [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])  # on the axis: the pixel right of it
+    assert np.allclose(look.views_W, [[0.0, 0.0, 0.2]] * 2)
