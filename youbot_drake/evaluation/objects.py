@@ -6,7 +6,9 @@ within RESTING_M of the top (so an object held above a table does not count); it
 when it rests on the target table, in any orientation, and upright when, placed, it stands on
 its base (its own z axis within 15 deg of vertical: a box put down lying is placed, not
 upright). It is dropped when its centre is below every table top (on the floor); knocked over
-when it is tilted more than 45 deg from how it started.
+when it is tilted more than 45 deg from how it started: the side facing up has changed (the
+world's up seen in the object's frame has turned by that much; a lying box put down lying, its
+length turned about the vertical, is not knocked over).
 """
 
 import math
@@ -43,8 +45,9 @@ def object_outcomes(plant, plant_context, scenario, start_poses: dict) -> dict:
         X = plant.GetBodyByName(o.name).EvalPoseInWorld(plant_context)
         xyz = X.translation()
         z_axis = X.rotation().col(2)
-        start_z_axis = start_poses[o.name].rotation().col(2)
-        tilt = float(np.arccos(np.clip(z_axis @ start_z_axis, -1.0, 1.0)))
+        up_now = X.rotation().matrix().T[:, 2]  # the world's up in the object's frame
+        up_then = start_poses[o.name].rotation().matrix().T[:, 2]
+        tilt = float(np.arccos(np.clip(up_now @ up_then, -1.0, 1.0)))
         upright = float(np.arccos(np.clip(abs(z_axis[2]), -1.0, 1.0))) < UPRIGHT_RAD
         bottom = lowest_point_z(o, X)
         where = "elsewhere"

@@ -18,7 +18,8 @@ that fits the gripper, approached along the two horizontal directions at right a
 - a tilted box (turned about a horizontal axis): across the two faces that stay vertical,
   those whose normal is the tilt axis (0.05 m apart for the course's box), approached at right
   angles to that axis; its other faces slope and would squeeze it out of the fingers;
-- an upright cylinder: across its diameter from any direction (every 30 deg here).
+- an upright cylinder: across its diameter from any direction (every 30 deg here), the tip on
+  its centre or stopped 10 mm short of it.
 Why these and the test below are plain geometry and not the arm's IK: the order is decided for
 a whole table at once, before the base has gone anywhere; the plan of the chosen grasp then
 checks the arm itself against the obstacles (plan_pick with obstacles_W).
@@ -51,8 +52,12 @@ PALM_HALF_WIDTH_M, PALM_HALF_THICKNESS_M = 0.05, 0.025
 # Width left between the open pads and the object on each side at the least (m): a 0.06 m box
 # leaves 5 mm in the 0.07 m opening.
 FIT_MARGIN_M = 0.004
-# Cylinders are offered approaches this far apart (rad).
+# Cylinders are offered approaches this far apart (rad), each with the tip closing on the
+# centre and stopped this far short of it (m): the pads (0.045 m along the approach) still
+# close across the widest chord, and stay clear of a neighbour just beyond (house_2022's
+# yellow cylinder, pushed against the long lying box by the pads of the tilted box's grasp).
 CYLINDER_STEP_RAD = math.radians(30.0)
+CYLINDER_STOP_SHORT_M = (0.0, 0.01)
 
 
 @dc.dataclass(frozen=True)
@@ -157,7 +162,8 @@ def grasp_options(box: ObstacleBox, shape: str, table_top_z: float, kinds=("side
     top_z = _top_z(box)
     if shape == "cylinder":
         yaws = np.arange(0.0, 2 * math.pi, CYLINDER_STEP_RAD)
-        return [GraspOption(k, float(a), tuple(center), 2 * box.half_sizes_m[0]) for a in yaws for k in kinds]
+        return [GraspOption(k, float(a), (*(center[:2] - short * np.array([math.cos(a), math.sin(a)])), center[2]),
+                            2 * box.half_sizes_m[0]) for short in CYLINDER_STOP_SHORT_M for a in yaws for k in kinds]
     options = []
     for axis, size in _horizontal_axes(box):
         if size > ym.GRIPPER_OPEN_M - 2 * FIT_MARGIN_M:
