@@ -1,10 +1,11 @@
 """The whole mission's benchmark (milestone 2.i): `youbot-drake run`, measured.
 
     python -m benchmarks.mission [--localization gps beacons] [--seeds 0 1 2] [--scenarios house_2022 house_diagonal]
-                                 [--baseline REV]
+                                 [--tables easy|all] [--baseline REV]
 
 Each run is the whole mission (runs/explore.py with manipulate): explore, find the tables,
-find the target with the camera, move the easy table's objects onto it. The first scenario
+find the target with the camera, move the easy table's objects onto it (--tables all: the
+packed table's too, milestone 2.ii, against that issue's targets). The first scenario
 runs every seed, the others the first seed. The table compares every figure with the
 issue's targets; the report goes to out/bench/mission.json. With --baseline REV each run is run
 first by REV's code (benchmarks/baseline.py), and the report compares the two.
@@ -15,12 +16,17 @@ from pathlib import Path
 
 from benchmarks.baseline import baseline_tree, compare, run_baseline
 from benchmarks.report import report_runs, write_report
+from youbot_drake.autonomy.mission.manipulate import ManipulationSettings
 from youbot_drake.runs.explore import ExploreOptions, run_exploration
 from youbot_drake.station.scenario import load_scenario
 
 TARGETS = [  # (metric, test, target): the manipulation issue's
     ("objects_placed", lambda v: v == 5, "5 of 5"), ("objects_dropped", lambda v: v == 0, "0"),
     ("sim_time_s", lambda v: v <= 900, "<= 900 (15 min)"), ("realtime_factor", lambda v: v >= 3, ">= 3"),
+]
+TARGETS_ALL = [  # the packed table's issue (13): both tables
+    ("objects_placed", lambda v: v == 10, "10 of 10"), ("objects_dropped", lambda v: v == 0, "0"),
+    ("sim_time_s", lambda v: v <= 1000, "<= 1000"),
 ]
 # Compared with --baseline: the speed, and what must not change.
 BASELINE_COLUMNS = ["realtime_factor", "wall_time_s", "sim_time_s", "objects_placed", "objects_dropped",
@@ -36,9 +42,12 @@ def main(argv=None):
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--scenarios", nargs="+", default=["house_2022", "house_diagonal"])
     parser.add_argument("--max-sim-time", type=float, default=1200.0)
+    parser.add_argument("--tables", choices=("easy", "all"), default="easy")
     parser.add_argument("--out", default="out/bench")
     parser.add_argument("--baseline", metavar="REV", help="also run REV's code, alternating with this tree's")
     args = parser.parse_args(argv)
+    if args.baseline and args.tables != "easy":
+        parser.error("--baseline: compares the easy table's mission only (older revisions have no --tables all)")
     old_tree = baseline_tree(args.baseline) if args.baseline else None
     old_runs = []
     out = Path(args.out)
@@ -54,13 +63,16 @@ def main(argv=None):
                     old_runs.append(old["runs"][0])
                 print(f"{name}, {localization}, seed {seed}:", flush=True)
                 m = run_exploration(load_scenario(name), out / "mission" / f"{name}_{localization}_seed{seed}",
-                                    ExploreOptions(localization=localization, seed=seed, manipulate=True,
+                                    ExploreOptions(localization=localization, seed=seed,
+                                                   manipulate=ManipulationSettings(tables=args.tables),
                                                    max_sim_time_s=args.max_sim_time, progress_every_s=60))
                 m["explored_at_s"] = next((t for t, p in m["phases"] if p == "navigation_finished"), float("nan"))
                 print(f"  placed {m['objects_placed']} of {m['objects_total']}, dropped {m['objects_dropped']}, "
                       f"{m['sim_time_s']:.0f} s simulated, {m['realtime_factor']:.1f}x real time", flush=True)
                 runs.append(m)
-    report_runs(out, "mission", "the whole mission", runs, TARGETS, COLUMNS, keys=("scenario", "localization", "seed"))
+    name = "mission" if args.tables == "easy" else "mission_all"
+    report_runs(out, name, "the whole mission" + (" (both tables)" if args.tables == "all" else ""), runs,
+                TARGETS if args.tables == "easy" else TARGETS_ALL, COLUMNS, keys=("scenario", "localization", "seed"))
     if old_tree is not None:
         medians = compare(f"the whole mission against {args.baseline}", old_runs, runs, BASELINE_COLUMNS,
                           ("scenario", "localization", "seed"))
