@@ -106,3 +106,16 @@ def test_the_platform_is_off_unless_asked_for(command):
 
     assert not _manipulation(make_parser().parse_args(command)).use_platform
     assert _manipulation(make_parser().parse_args([*command, "--platform"])).use_platform
+
+
+@pytest.mark.parametrize("command", [["run"], ["manipulate", "--map", "out/explore"]])
+def test_tables_is_the_easy_table_unless_all_is_asked_for_and_another_value_exits_2(command, capsys):
+    from youbot_drake.cli import _manipulation, make_parser
+
+    assert _manipulation(make_parser().parse_args(command)).tables == "easy"
+    assert _manipulation(make_parser().parse_args([*command, "--tables", "all"])).tables == "all"
+    with pytest.raises(SystemExit) as exit:
+        make_parser().parse_args([*command, "--tables", "hard"])
+    assert exit.value.code == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "--tables" in line and "'hard'" in line
