@@ -278,7 +278,8 @@ def _depth_into(rectangle: np.ndarray, center_xy, radius_m: float) -> float:
     u = rectangle[0] - rectangle[1]
     v = rectangle[1] - rectangle[2]
     half = np.array([np.linalg.norm(u), np.linalg.norm(v)]) / 2
-    local = np.array([(np.asarray(center_xy) - c) @ (u / (2 * half[0])), (np.asarray(center_xy) - c) @ (v / (2 * half[1]))])
+    d = np.asarray(center_xy) - c
+    local = np.array([d @ u / (2 * half[0]), d @ v / (2 * half[1])])
     outside = np.maximum(np.abs(local) - half, 0.0)
     if not outside.any():
         return radius_m + float(np.min(half - np.abs(local)))

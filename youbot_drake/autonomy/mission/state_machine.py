@@ -51,7 +51,7 @@ class Readings:
     camera_yaw: float = float("nan")
     camera_points: np.ndarray | None = None
     capture_count: float = 0.0
-    # With both tables (ManipulationSettings.tables "all"): a function giving the camera's
+    # With the packed table (ManipulationSettings.tables "all" or "packed"): a function giving the camera's
     # colour image (the packed table's objects are told apart by colour), evaluated only when
     # a Look takes a frame.
     camera_color: object = None
@@ -156,7 +156,8 @@ MissionView, for the harness's views; computed from the state when read).
 
     With `manipulation` (a mission.manipulate.Tools), also inputs `grasp_status` (the grasp
     controller's GraspStatus), `youbot.camera_yaw_measured` [1], `camera.points` [3 N],
-    `camera.capture_count` [1] (and `camera.color_image`, an ImageRgba8U, with both tables), and outputs `grasp_request` (a GraspRequest),
+    `camera.capture_count` [1] (and, with the packed table, `camera.color_image`, an ImageRgba8U),
+    and outputs `grasp_request` (a GraspRequest),
     `youbot.camera_yaw_command` [1], `camera.view_angle` [1], `camera.capture` [1]. Every output
     but `view` is a copy of its state."""
 
@@ -194,7 +195,7 @@ MissionView, for the harness's views; computed from the state when read).
             self.DeclareStateOutputPort(name, index)
             self._camera[name] = (index, field)
         self._color = None
-        if manipulation.settings.tables == "all":
+        if manipulation.settings.tables != "easy":
             self._color = self.DeclareAbstractInputPort("camera.color_image", AbstractValue.Make(ImageRgba8U(1, 1)))
 
     def mission(self, context) -> Mission:
