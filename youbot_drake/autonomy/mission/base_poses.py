@@ -144,14 +144,15 @@ def docking(grid, passable, base, table_xy, staging_m: float, min_clearance_m: f
     return None
 
 
-def docked_pose(grid, passable, table_xy, object_xy, approach_yaws, staging_m: float, min_clearance_m: float):
+def docked_pose(grid, passable, table_xy, object_xy, approach_yaws, staging_m: float, min_clearance_m: float,
+                reach_m: float = base_placement.SIDE_REACH_M):
     """A base pose (x, y, yaw) beside the table from which the arm reaches object_xy sideways
-    along one of `approach_yaws` (tried in order, left side then right), and its staging
-    point (see `docking`); None if none is clear."""
+    along one of `approach_yaws` (tried in order, left side then right), its J0 axis `reach_m`
+    from it, and its staging point (see `docking`); None if none is clear."""
     for yaw in approach_yaws:
         for side in ("left", "right"):
             try:
-                base = base_placement.base_pose_beside(table_xy, object_xy, yaw, side=side)
+                base = base_placement.base_pose_beside(table_xy, object_xy, yaw, reach_m=reach_m, side=side)
             except ValueError:
                 continue
             pose = base.as_array()

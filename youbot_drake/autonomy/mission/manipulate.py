@@ -362,15 +362,9 @@ class Manipulation:
         """The nearest object not given up that has a clear base pose: (index, base pose)."""
         s = tools.settings
         table = self.tables[self.source]
-        if s.max_objects is not None and self.placed + len(self.staged) >= s.max_objects:
+        if self._nothing_more(t, s):
             return None
         left = self._left(s)
-        if self._spots is not None and self._next_spot >= len(self._spots):
-            if left:
-                self._note(t, f"no place spot left on the target table: {len(left)} objects stay on the source table")
-                for i in left:
-                    self._give_up(i, "no place spot left on the target table")
-            return None
         passable = passable_floor(r.grid)
         for i in sorted(left, key=lambda i: np.linalg.norm(self.objects[i].center_xyz[:2] - r.pose[:2])):
             obj = self.objects[i]
@@ -381,6 +375,20 @@ class Manipulation:
             self._note(t, f"object {i}: no clear base pose beside the table")
             self._give_up(i, "no clear base pose beside the table")
         return None
+
+    def _nothing_more(self, t, s) -> bool:
+        """Whether no more objects are to be fetched: max_objects are placed or held, or the
+        place plan has no spot left (the objects left are then given up, and the log says so)."""
+        if s.max_objects is not None and self.placed + len(self.staged) >= s.max_objects:
+            return True
+        if self._spots is None or self._next_spot < len(self._spots):
+            return False
+        left = self._left(s)
+        if left:
+            self._note(t, f"no place spot left on the target table: {len(left)} objects stay on the source table")
+            for i in left:
+                self._give_up(i, "no place spot left on the target table")
+        return True
 
     def _left(self, s) -> list[int]:
         """The objects still to fetch: not placed, not given up, not on the platform."""

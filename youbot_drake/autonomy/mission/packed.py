@@ -37,10 +37,9 @@ import numpy as np
 from pydrake.math import RotationMatrix
 
 from youbot_drake.autonomy.manipulation import grasps
-from youbot_drake.autonomy.manipulation.base_placement import base_pose_beside
 from youbot_drake.autonomy.manipulation.kinematics import ObstacleBox
 from youbot_drake.autonomy.manipulation.pick_and_place import GRASP_KINDS
-from youbot_drake.autonomy.mission.base_poses import cheapest, costs_from, docking, facing, passable_floor
+from youbot_drake.autonomy.mission.base_poses import cheapest, costs_from, docked_pose, facing, passable_floor
 from youbot_drake.autonomy.mission.shots import table_shots
 from youbot_drake.autonomy.mission.steps import Grasp
 from youbot_drake.autonomy.perception.segmentation import match_objects, segment_objects
@@ -80,18 +79,9 @@ def estimate_box(o) -> ObstacleBox:
 
 def docked_for(grid, passable, table_xy, option, staging_m: float, min_clearance_m: float):
     """A base pose (x, y, yaw) for a grasp option, the arm's J0 axis at the option's kind's reach
-    back along its approach, left side then right, and its staging point; None if none is clear."""
-    reach = GRASP_KINDS[option.kind][0].base_reach_m
-    for side in ("left", "right"):
-        try:
-            base = base_pose_beside(table_xy, option.target_W[:2], option.approach_yaw_rad, reach_m=reach, side=side)
-        except ValueError:
-            continue
-        pose = base.as_array()
-        staging = docking(grid, passable, pose, table_xy, staging_m, min_clearance_m)
-        if staging is not None:
-            return pose, staging
-    return None
+    back along its approach, and its staging point; None if none is clear (base_poses.docked_pose)."""
+    return docked_pose(grid, passable, table_xy, option.target_W[:2], [option.approach_yaw_rad], staging_m,
+                       min_clearance_m, reach_m=GRASP_KINDS[option.kind][0].base_reach_m)
 
 
 def describe(m, i: int) -> str:
@@ -217,15 +207,9 @@ def _choose(m, t, r, tools):
     option first; where no object left has one, an option whose pads push upright cylinders
     aside (grasps.pushed_aside)."""
     s = tools.settings
-    if s.max_objects is not None and m.placed + len(m.staged) >= s.max_objects:
+    if m._nothing_more(t, s):
         return None
     left = set(m._left(s))
-    if m._spots is not None and m._next_spot >= len(m._spots):
-        if left:
-            m._note(t, f"no place spot left on the target table: {len(left)} objects stay on the packed table")
-            for i in left:
-                m._give_up(i, "no place spot left on the target table")
-        return None
     table = m.tables[m.source]
     present = sorted(i for i in m._packed_present if m.objects[i] is not None)
     objects = [(estimate_box(m.objects[i]), m.objects[i].shape) for i in present]
