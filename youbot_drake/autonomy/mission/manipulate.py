@@ -499,10 +499,12 @@ class Manipulation:
     def _free_slot(self, tools):
         """The slot the object in hand goes into, or None to carry it now: the platform is in
         use, a slot is free, the object fits one, and another object is left to fetch (within
-        max_objects)."""
+        max_objects). The packed table's objects go in hand: a lying or tilted box held across
+        its faces is not what the pockets and the unstage's grasp were made and tested for."""
         s = tools.settings
         obj = self.objects[self._object]
-        if not s.use_platform or obj.height_m > ym.PLATFORM_MAX_OBJECT_HEIGHT_M + 0.01:
+        if (not s.use_platform or self.source == self.packed
+                or obj.height_m > ym.PLATFORM_MAX_OBJECT_HEIGHT_M + 0.01):
             return None
         free = [k for k in range(len(ym.PLATFORM_SLOTS_B)) if k not in self.staged and k not in self.left_on_platform]
         others = [i for i in self._left(s) if i != self._object]
