@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from youbot_drake.autonomy.manipulation.base_placement import BasePose, base_pose_beside
-from youbot_drake.autonomy.manipulation.grasp_controller import GraspStatus
 from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
 from youbot_drake.autonomy.mission.base_poses import (
     docked_pose,
@@ -21,7 +20,8 @@ from youbot_drake.autonomy.mission.place_plan import PlaceSpot, place_plan
 from youbot_drake.autonomy.mission.state_machine import Mission, Readings
 from youbot_drake.autonomy.perception.objects import ObjectEstimate
 from youbot_drake.autonomy.planning.planner import PlannerStatus
-from synthetic_maps import TABLE_XY, room_with_table
+from mission_bench import MissionBench
+from synthetic_maps import TABLE_XY
 
 S = ManipulationSettings()
 
@@ -81,42 +81,20 @@ def test_a_box_is_approached_along_its_face_normals_the_nearest_to_the_table_cen
 # ---------------------------------------------------------------- the carry and place phases
 
 
-class PlaceBench:
+class PlaceBench(MissionBench):
     """The mission in its carry and place phases alone, holding object `held` of two on the
     source table (synthetic_maps' table); the test plays the planner and the grasp controller.
     The place plan is given: `spots` PlaceSpots on a target table elsewhere."""
 
     def __init__(self, spots, held=0):
-        self.grid = room_with_table()
-        self.mission = Mission(manipulate=True)
-        m = self.mission.manipulation
+        super().__init__("carry", S, [0.0, -2.0, 0.0])
+        m = self.m
         m.tables = [SimpleNamespace(center_xy=TABLE_XY), SimpleNamespace(center_xy=np.array([-1.5, 1.5]))]
         m.source, m.target = 0, 1
         m.objects = [ObjectEstimate(np.array([*(TABLE_XY + [0.3, 0.0]), 0.215]), 0.06, (0.05, 0.05), "cylinder", 0.0, 100),
                      ObjectEstimate(np.array([*(TABLE_XY + [0.0, -0.3]), 0.235]), 0.10, (0.05, 0.05), "cylinder", 0.0,
                                     100)]
         m._spots, m._object = list(spots), held
-        self.mission.phase = "carry"
-        self.tools = SimpleNamespace(settings=S, kinematics=None)
-        self.t = 0.0
-        self.planner = PlannerStatus(0, "idle")
-        self.arm = GraspStatus()
-
-    @property
-    def m(self):
-        return self.mission.manipulation
-
-    def tick(self):
-        r = Readings(np.array([0.0, -2.0, 0.0]), np.zeros(9), self.grid, self.planner, grasp=self.arm)
-        self.mission.tick(self.t, r, None, self.tools)
-        self.t += 0.05
-        return self.mission.phase
-
-    def planner_says(self, state):
-        self.planner = PlannerStatus(self.mission.goal.id, state)
-
-    def arm_says(self, state, message=""):
-        self.arm = GraspStatus(self.mission.grasp_request.id, state, message)
 
 
 def a_spot(xy):

@@ -8,14 +8,12 @@ from types import SimpleNamespace
 import numpy as np
 from pydrake.math import RollPitchYaw
 
-from youbot_drake.autonomy.manipulation.grasp_controller import GraspStatus
 from youbot_drake.autonomy.mission import packed
 from youbot_drake.autonomy.mission.manipulate import ManipulationSettings
-from youbot_drake.autonomy.mission.state_machine import Mission, Readings
 from youbot_drake.autonomy.mission.transitions import next_phase
 from youbot_drake.autonomy.perception.objects import ObjectEstimate
-from youbot_drake.autonomy.planning.planner import PlannerStatus
 from youbot_drake.station.scenario import load_scenario
+from mission_bench import MissionBench
 from synthetic_maps import TABLE_XY, room_with_table
 
 S = ManipulationSettings(tables="all")
@@ -39,13 +37,12 @@ def table_2_estimates():
     return out
 
 
-class PackedBench:
+class PackedBench(MissionBench):
     """The mission in fetch with the packed table its source, its model made; the target is elsewhere."""
 
     def __init__(self):
-        self.grid = room_with_table()
-        self.mission = Mission(manipulate=True)
-        m = self.mission.manipulation
+        super().__init__("fetch", S, [1.0, 1.2, -math.pi / 2])
+        m = self.m
         m.tables = [SimpleNamespace(center_xy=TABLE_XY), SimpleNamespace(center_xy=np.array([-1.5, 1.5]))]
         m.source = m.packed = 0
         m.target = 1
@@ -54,27 +51,6 @@ class PackedBench:
         m.objects_seen = list(estimates)
         m._packed_present = set(range(len(estimates)))
         m.packed_models = 1
-        self.mission.phase = "fetch"
-        self.tools = SimpleNamespace(settings=S, kinematics=None)
-        self.t = 0.0
-        self.planner = PlannerStatus(0, "idle")
-        self.arm = GraspStatus()
-
-    @property
-    def m(self):
-        return self.mission.manipulation
-
-    def tick(self):
-        r = Readings(np.array([1.0, 1.2, -math.pi / 2]), np.zeros(9), self.grid, self.planner, grasp=self.arm)
-        self.mission.tick(self.t, r, None, self.tools)
-        self.t += 0.05
-        return self.mission.phase
-
-    def planner_says(self, state):
-        self.planner = PlannerStatus(self.mission.goal.id, state)
-
-    def arm_says(self, state, message=""):
-        self.arm = GraspStatus(self.mission.grasp_request.id, state, message)
 
 
 def test_the_free_lying_box_is_picked_first_with_its_four_neighbours_as_obstacles():
