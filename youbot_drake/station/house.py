@@ -58,6 +58,19 @@ def _element(name, pose, geometry, rgba, proximity: str | None) -> str:
     return out
 
 
+def wall_yaw_and_size(wall) -> tuple[float, tuple[float, float]]:
+    """A wall box's yaw (rad) and its (x, y) size in that yaw. A wall along a multiple of
+    90 deg is the same box unrotated, its size swapped if it runs north-south: the collision
+    broadphase bounds a rotated shape by its bounding sphere (a 15 m wall at 90 deg was a
+    15 m cube there, and every part of the robot a candidate against it at every step),
+    an unrotated one by its box."""
+    quarter_turns = wall.yaw_deg / 90.0
+    if abs(quarter_turns - round(quarter_turns)) < 1e-9:
+        along_y = round(quarter_turns) % 2 == 1
+        return 0.0, ((wall.thickness_m, wall.length_m) if along_y else (wall.length_m, wall.thickness_m))
+    return math.radians(wall.yaw_deg), (wall.length_m, wall.thickness_m)
+
+
 def house_sdf(house: House) -> str:
     """The static world: floor, walls, tables and the beacons (visual only)."""
     elements = [
@@ -70,11 +83,12 @@ def house_sdf(house: House) -> str:
         )
     ]
     for w in house.walls:
+        yaw_rad, size_xy = wall_yaw_and_size(w)
         elements.append(
             _element(
                 w.name,
-                (w.center_xy[0], w.center_xy[1], w.height_m / 2, 0, 0, math.radians(w.yaw_deg)),
-                _box(w.length_m, w.thickness_m, w.height_m),
+                (w.center_xy[0], w.center_xy[1], w.height_m / 2, 0, 0, yaw_rad),
+                _box(*size_xy, w.height_m),
                 (0.93, 0.93, 0.90, 1),
                 _rigid(FURNITURE_MU),
             )

@@ -40,10 +40,16 @@ class ScenarioError(ValueError):
 def _default_plant_config() -> MultibodyPlantConfig:
     # SAP: PD-controlled actuators need it (TAMSI ignores them). 5 ms: measured grasps
     # hold with 0.1 mm slip up to 5 ms; it keeps the station well above real time.
+    # Unsampled output ports: the step is a plain discrete update, and the contact results
+    # are those of the step about to be taken, computed when read (and reused by that step);
+    # sampled, every step also computed and stored reaction forces and contact results no
+    # one reads. The states stepped are the same to the bit; the station ran 8 % fewer
+    # instructions (callgrind, house_2022, the robot driving).
     return MultibodyPlantConfig(
         time_step=0.005,
         discrete_contact_approximation="sap",
         contact_model="hydroelastic_with_fallback",
+        use_sampled_output_ports=False,
     )
 
 
