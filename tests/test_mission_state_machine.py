@@ -91,3 +91,28 @@ def test_a_stop_goal_is_not_renewed_while_the_mission_stands_still():
     bench.fix("status", PlannerStatus(explore.id, "explored"))
     stop = bench.tick()
     assert bench.tick() == stop and bench.tick() == stop
+
+
+def test_a_copy_of_the_mission_is_its_own():
+    """Drake's copies of the state share what never changes in place, and nothing else: a copy
+    changed leaves the original as it was, and the other way round."""
+    import copy
+
+    from youbot_drake.autonomy.mission.state_machine import Mission
+
+    original = Mission(manipulate=True)
+    original.manipulation.log.append((1.0, "seen two tables"))
+    original.manipulation.roles[0] = "target"
+    twin = copy.deepcopy(original)
+    assert twin.history == original.history and twin.manipulation.log == original.manipulation.log
+    twin.history.append((2.0, "explore"))
+    twin.manipulation.log.append((2.0, "picked"))
+    twin.manipulation.roles[1] = "spread"
+    twin.camera.yaw_rad = 1.0
+    twin.go((1.0, 2.0, 0.0))
+    assert original.history == [(0.0, "localize")]
+    assert original.manipulation.log == [(1.0, "seen two tables")]
+    assert original.manipulation.roles == {0: "target"}
+    assert original.camera.yaw_rad == 0.0 and original.goal.kind == "wander"
+    original.manipulation.log.append((3.0, "placed"))
+    assert twin.manipulation.log == [(1.0, "seen two tables"), (2.0, "picked")]

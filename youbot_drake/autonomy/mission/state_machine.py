@@ -16,7 +16,9 @@ manipulation phases (mission/manipulate.py): it then also gives the grasp contro
 camera and steers it.
 """
 
+import copy
 import dataclasses as dc
+import itertools
 import time
 
 import numpy as np
@@ -79,6 +81,28 @@ class Mission:
         self.grasp_request = GraspRequest()
         self.camera = CameraCommand()
 
+    # Never changed in place: strings, booleans and frozen requests (replaced, not mutated).
+    _SHARED = ("phase", "goal", "manipulate", "grasp_request")
+
+    def __deepcopy__(self, memo):
+        # Drake copies this state twice a tick (an unrestricted update), and a generic deep
+        # copy cost more than the tick's own work. So: what never changes in place is
+        # shared; the history, of (t, phase) tuples, and the camera's command, of numbers,
+        # are copied one level deep; anything else is deep-copied, a list of tuples of
+        # numbers and strings in it (the manipulation's log) as a new list of the same tuples.
+        twin = object.__new__(type(self))
+        for name, value in vars(self).items():
+            if name in self._SHARED:
+                setattr(twin, name, value)
+            elif name == "history":
+                setattr(twin, name, list(value))
+            elif name == "camera":
+                setattr(twin, name, _one_level(value))
+            else:
+                _seed_flat_lists(value, memo)
+                setattr(twin, name, copy.deepcopy(value, memo))
+        return twin
+
     @property
     def finished(self) -> bool:
         if self.phase == "navigation_finished":
@@ -138,6 +162,33 @@ class Mission:
         return None
 
     _failed = _done
+
+
+_ATOMS = (str, int, float, bool, type(None))
+_ATOM_TYPES = set(_ATOMS)
+
+
+def _one_level(value):
+    """A copy of an object of numbers (a dataclass): its attributes shared (copy.copy took 5 us)."""
+    twin = object.__new__(type(value))
+    twin.__dict__.update(vars(value))
+    return twin
+
+
+def _is_flat(items: list) -> bool:
+    return (all(type(item) is tuple for item in items)
+            and set(map(type, itertools.chain.from_iterable(items))) <= _ATOM_TYPES)
+
+
+def _seed_flat_lists(value, memo) -> None:
+    """For the lists among `value`'s attributes (or `value` itself) that hold only tuples of
+    atoms, puts a new list of the same tuples in the deep copy's memo: the copy then takes it
+    instead of copying tuple by tuple."""
+    members = [value] if isinstance(value, list) else list(getattr(value, "__dict__", {}).values())
+    for member in members:
+        if isinstance(member, list) and member and id(member) not in memo and _is_flat(member):
+            memo[id(member)] = list(member)
+            memo.setdefault(id(memo), []).append(member)  # keeps it alive, as deepcopy does
 
 
 def _as_tuple(values):
