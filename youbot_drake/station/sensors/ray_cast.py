@@ -46,15 +46,21 @@ def _first_positive(*candidates):
 def _boxes(shapes: PosedShapes, origin, directions):
     o, d = _in_frames(shapes, origin, directions)
     near, far = -np.inf, np.inf
+    inside = True  # within the slabs that every ray runs parallel to
     for k in range(3):  # the slabs, one axis at a time (numpy reduces a last axis of 3 slowly)
-        # A ray parallel to a slab (a zero component, common: walls are upright) is inside it
-        # for every t or for none; a tiny component gives the same answer within any range.
         dk = d[..., k]
-        inv = 1.0 / np.where(dk == 0.0, 1e-300, dk)
         h, ok = shapes.sizes[:, k, None], o[:, k, None]
+        if not dk.any():
+            # Every ray parallel to this slab (a level scan and upright boxes: the z axis):
+            # inside it for every t or for none.
+            inside = inside & (np.abs(ok) < h)
+            continue
+        # A ray parallel to a slab is inside it for every t or for none; a tiny component
+        # gives the same answer within any range.
+        inv = 1.0 / np.where(dk == 0.0, 1e-300, dk)
         t1, t2 = (-h - ok) * inv, (h - ok) * inv
         near, far = np.maximum(near, np.minimum(t1, t2)), np.minimum(far, np.maximum(t1, t2))
-    return np.where((near <= far) & (near > 0), near, np.inf).min(axis=0)
+    return np.where((near <= far) & (near > 0) & inside, near, np.inf).min(axis=0)
 
 
 def _cylinders(shapes: PosedShapes, origin, directions):
@@ -70,9 +76,10 @@ def _cylinders(shapes: PosedShapes, origin, directions):
     with np.errstate(divide="ignore", invalid="ignore"):
         t_side = np.where((disc >= 0) & (a > 0), (-b - np.sqrt(np.maximum(disc, 0.0))) / a, np.inf)
         t_side = np.where(np.abs(oz + t_side * dz) <= half, t_side, np.inf)
-        # The caps: z = +/- half, within the radius.
+        # The caps: z = +/- half, within the radius; no ray meets them when every ray runs
+        # parallel to them (a level scan and upright cylinders: the tables).
         caps = []
-        for z in (-half, half):
+        for z in ((-half, half) if dz.any() else ()):
             t = np.where(dz != 0, (z - oz) / dz, np.inf)
             x, y = ox + t * dx, oy + t * dy
             caps.append(np.where(x * x + y * y <= radius * radius, t, np.inf))
@@ -99,13 +106,13 @@ def _near(kind: str, shapes: PosedShapes, origin, normal, max_range: float) -> n
     may meet within max_range: the others are left out of the cast (an exact test on the
     plane, a bounding sphere for the range)."""
     if kind == "box":
-        radius = np.linalg.norm(shapes.sizes, axis=1)
+        radius = np.sqrt(np.sum(shapes.sizes**2, axis=1))
     elif kind == "cylinder":
         radius = np.hypot(shapes.sizes[:, 0], shapes.sizes[:, 1])
     else:
         radius = shapes.sizes[:, 0]
     offset = shapes.origins - origin
-    keep = np.linalg.norm(offset, axis=1) <= max_range + radius
+    keep = np.sqrt(np.sum(offset**2, axis=1)) <= max_range + radius
     if normal is not None:
         # The shape's half extent along the normal (its support function).
         if kind == "box":
@@ -130,6 +137,8 @@ def cast_rays(origin, directions, shapes: dict[str, PosedShapes], plane_normal=N
     directions = np.asarray(directions, dtype=float)
     best = np.full(len(directions), np.inf)
     for kind, posed in shapes.items():
+        if not len(posed.sizes):
+            continue
         keep = _near(kind, posed, origin, plane_normal, max_range)
         if keep.any():
             near = PosedShapes(posed.rotations[keep], posed.origins[keep], posed.sizes[keep])
@@ -180,9 +189,8 @@ class SceneShapes:
 
     def posed(self, query_object) -> dict[str, PosedShapes]:
         """Every shape at its pose in the world now."""
-        X_WF = [query_object.GetPoseInWorld(frame) for frame in self._frames]
-        R_WF = np.array([X.rotation().matrix() for X in X_WF]).reshape(-1, 3, 3)
-        p_WF = np.array([X.translation() for X in X_WF]).reshape(-1, 3)
+        X_WF = np.array([query_object.GetPoseInWorld(frame).GetAsMatrix34() for frame in self._frames]).reshape(-1, 3, 4)
+        R_WF, p_WF = X_WF[:, :, :3], X_WF[:, :, 3]
         out = {}
         for kind, (frame, R_FG, p_FG, sizes) in self._shapes.items():
             R, p = R_WF[frame], p_WF[frame]
