@@ -198,7 +198,7 @@ def test_two_tables_on_the_map_are_inspected_and_one_is_not_enough():
 
     table([-1.2, 1.2])
     m, event = _find_tables_on(grid)
-    assert event == "no_tables" and "no three tables" in m.failure
+    assert event == "no_tables" and "fewer than 2 tables" in m.failure
     table([1.0, -1.0])
     m, event = _find_tables_on(grid)
     assert event == "tables_found" and len(m.tables) == 2 and m.failure is None

@@ -68,7 +68,7 @@ def test_a_map_without_three_tables_stops_the_mission_with_a_clear_message(tmp_p
                              "--scenario", "small_house", "--localization", "gps", "--out", str(out)],
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 1, result.stderr
-    assert "the mission failed: no three tables on the map" in result.stderr
+    assert "the mission failed: fewer than 2 tables on the map" in result.stderr
     assert "Traceback" not in result.stderr
     m = json.loads((out / "metrics.json").read_text())
     assert m["phases"][-1][1] == "failed" and m["objects_placed"] == 0

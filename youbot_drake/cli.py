@@ -39,7 +39,7 @@ import numpy as np
 from youbot_drake.outputs import OutputError, move_file, staged_folder, write_file, write_metrics
 from youbot_drake.station.scenario import ScenarioError, available_scenarios, load_scenario, scenario_path
 
-EXIT_MISSION_FAILED = 1  # the robot gave up (no three tables on its map, say) or ran out of time
+EXIT_MISSION_FAILED = 1  # the robot gave up (fewer than two tables on its map, say) or ran out of time
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, the shells' convention
 EXIT_TERMINATED = 143  # 128 + SIGTERM

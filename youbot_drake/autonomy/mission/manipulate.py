@@ -243,7 +243,7 @@ class Manipulation:
             try:
                 self.tables = find_tables(r.grid, count=MIN_TABLES)
             except TableDetectionError:
-                self.failure = f"no three tables on the map: {e}"
+                self.failure = f"fewer than {MIN_TABLES} tables on the map: {e}"
                 self._note(t, self.failure)
                 return "no_tables"
             self._note(t, f"only {len(self.tables)} tables on the map ({e}): inspecting those")
