@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 from pydrake.math import RollPitchYaw
 
-from youbot_drake.autonomy.mission import packed
+from youbot_drake.autonomy.mission.base_poses import model_view_poses
 from youbot_drake.autonomy.mission.manipulate import ManipulationSettings
 from youbot_drake.autonomy.mission.transitions import next_phase
 from youbot_drake.autonomy.perception.objects import ObjectEstimate
@@ -114,7 +114,7 @@ def test_with_both_tables_the_easy_table_done_leads_to_the_packed_one_and_a_pick
 
 def test_view_poses_go_round_the_table_from_the_robots_side():
     grid = room_with_table()
-    poses = packed.view_poses(grid, np.array([1.0, 1.5, 0.0]), TABLE_XY, 1.1, 3)
+    poses = model_view_poses(grid, np.array([1.0, 1.5, 0.0]), TABLE_XY, 1.1, 3, here=True)
     assert len(poses) == 3
     assert np.allclose(poses[0][:2], TABLE_XY + [0.0, 1.1])
     for p in poses:

@@ -104,13 +104,13 @@ def facing(p, table_xy) -> np.ndarray:
     return np.array([p[0], p[1], math.atan2(table_xy[1] - p[1], table_xy[0] - p[0])])
 
 
-def model_view_poses(grid, pose, table_xy, view_distance_m: float, views: int) -> list:
+def model_view_poses(grid, pose, table_xy, view_distance_m: float, views: int, here: bool = False) -> list:
     """View poses at the other sides of a table (`views` evenly around it, counting the one
-    where the robot is), those on reachable floor."""
+    where the robot is; with `here`, that one first too), those on reachable floor."""
     costs = costs_from(grid, pose)
     a0 = math.atan2(pose[1] - table_xy[1], pose[0] - table_xy[0])
     poses = []
-    for k in range(1, views):
+    for k in range(0 if here else 1, views):
         for da in (0.0, 0.3, -0.3, 0.6, -0.6):  # the side itself, or as near it as is reachable
             a = a0 + 2 * math.pi * k / views + da
             p = np.asarray(table_xy) + view_distance_m * np.array([math.cos(a), math.sin(a)])

@@ -302,7 +302,7 @@ class Manipulation:
         self._target_by_elimination(t)
         if index == self.packed and s.tables == "packed" and self.source is None:
             self.source = index
-            self._views = packed.view_poses(r.grid, r.pose, table.center_xy, s.view_distance_m, s.model_views)
+            self._views = model_view_poses(r.grid, r.pose, table.center_xy, s.view_distance_m, s.model_views, here=True)
             return "source_found"
         if role == "spread" and self.source is None and s.tables != "packed":
             # Model it now, while the robot is there.

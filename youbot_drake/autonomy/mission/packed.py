@@ -4,7 +4,7 @@ table's objects, those of the table whose objects stand packed together.
 The steps, on the manipulation phases' memory (`Manipulation`, mission/manipulate.py, which
 calls in here where the source is the packed table):
 - next_table: once the easy table is done, the packed table becomes the source: view poses
-  evenly round it (`view_poses`), the first on the robot's side;
+  evenly round it (`base_poses.model_view_poses`), the first on the robot's side;
 - model_table: a Look from each, keeping each point's colour and where the camera stood, and
   the points segmented into objects with their full poses (perception.segmentation: touching
   objects fall apart by colour and geometry; boxes upright, lying or tilted). Modelled again
@@ -39,7 +39,7 @@ from pydrake.math import RotationMatrix
 from youbot_drake.autonomy.manipulation import grasps
 from youbot_drake.autonomy.manipulation.kinematics import ObstacleBox
 from youbot_drake.autonomy.manipulation.pick_and_place import GRASP_KINDS
-from youbot_drake.autonomy.mission.base_poses import cheapest, costs_from, docked_pose, facing, passable_floor
+from youbot_drake.autonomy.mission.base_poses import docked_pose, model_view_poses, passable_floor
 from youbot_drake.autonomy.mission.shots import table_shots
 from youbot_drake.autonomy.mission.steps import Grasp
 from youbot_drake.autonomy.perception.segmentation import match_objects, segment_objects
@@ -49,24 +49,6 @@ from youbot_drake.autonomy.perception.tables import TABLE_DIAMETER_M, TABLE_HEIG
 # views' error), and no higher than this above its top (m; the tallest object is 0.14 m).
 MODEL_RADIUS_M = TABLE_DIAMETER_M / 2 + 0.03
 MODEL_MAX_HEIGHT_M = 0.3
-
-
-def view_poses(grid, pose, table_xy, view_distance_m: float, views: int) -> list:
-    """`views` poses evenly round a table, `view_distance_m` from its centre and facing it, the
-    first on the robot's side; each on floor the robot can reach from `pose`, or as near its
-    side as is (within 0.6 rad), else left out."""
-    costs = costs_from(grid, pose)
-    table_xy = np.asarray(table_xy, dtype=float)
-    a0 = math.atan2(pose[1] - table_xy[1], pose[0] - table_xy[0])
-    poses = []
-    for k in range(views):
-        for da in (0.0, 0.3, -0.3, 0.6, -0.6):
-            a = a0 + 2 * math.pi * k / views + da
-            p = table_xy + view_distance_m * np.array([math.cos(a), math.sin(a)])
-            if cheapest(grid, costs, p[None])[0] is not None:
-                poses.append(facing(p, table_xy))
-                break
-    return poses
 
 
 def estimate_box(o) -> ObstacleBox:
@@ -96,7 +78,7 @@ def next_table(m, t, r, tools) -> bool:
     if s.tables != "all" or m.packed is None or m.source == m.packed:
         return False
     table = m.tables[m.packed]
-    views = view_poses(r.grid, r.pose, table.center_xy, s.view_distance_m, s.model_views)
+    views = model_view_poses(r.grid, r.pose, table.center_xy, s.view_distance_m, s.model_views, here=True)
     if not views:
         m._note(t, f"packed table {m.packed}: no view point reachable: its objects stay there")
         return False
@@ -177,7 +159,7 @@ def fetch(m, t, r, tools, mission):
         if m._remodel:
             m._remodel = False
             table = m.tables[m.source]
-            m._views = view_poses(r.grid, r.pose, table.center_xy, s.view_distance_m, s.model_views)
+            m._views = model_view_poses(r.grid, r.pose, table.center_xy, s.view_distance_m, s.model_views, here=True)
             m._packed_points = None
             if m._views:
                 return "remodel"
@@ -214,12 +196,10 @@ def _choose(m, t, r, tools):
     present = sorted(i for i in m._packed_present if m.objects[i] is not None)
     objects = [(estimate_box(m.objects[i]), m.objects[i].shape) for i in present]
     order = grasps.pick_order(objects, table.center_xy, TABLE_HEIGHT_M, TABLE_DIAMETER_M / 2, s.packed_grasp_kinds)
+    candidates = [(present[e.index], e) for e in order if present[e.index] in left]
     passable = passable_floor(r.grid)
     unplaceable = {}
-    for e in order:
-        i = present[e.index]
-        if i not in left:
-            continue
+    for i, e in candidates:
         failed = m._failed_options.get(i, [])
         free = [o for o in e.free if o not in failed]
         for option in free:
@@ -228,10 +208,7 @@ def _choose(m, t, r, tools):
                 return i, option, (), docked
         if free:
             unplaceable[i] = len(free)
-    for e in order:
-        i = present[e.index]
-        if i not in left:
-            continue
+    for i, e in candidates:
         failed = m._failed_options.get(i, [])
         for option, pushed in e.pushing:
             if option in failed:
@@ -243,10 +220,7 @@ def _choose(m, t, r, tools):
                            f"{', '.join(describe(m, j) for j in pushed)} aside")
                 return i, option, pushed, docked
             unplaceable[i] = unplaceable.get(i, 0) + 1
-    for e in order:
-        i = present[e.index]
-        if i not in left:
-            continue
+    for i, e in candidates:
         if i in unplaceable:
             why = f"no clear base pose for any of its {unplaceable[i]} free grasps"
         elif m._failed_options.get(i):
