@@ -223,7 +223,8 @@ def blockers(option: GraspOption, neighbours, table_top_z: float, approach_m: fl
     the strip each open pad sweeps from the pre-grasp to the grasp (higher than the pads'
     bottom) or under the palm at the grasp (higher than its lowest edge), footprints grown by
     `margin_m`. Conservative: the pads are taken at the grasp's height all along."""
-    return [i for i, (in_pads, under_palm) in enumerate(_hits(option, neighbours, table_top_z, approach_m, margin_m))
+    return [i for i, (in_pads, under_palm) in enumerate(_hits(_sweep(option, table_top_z, approach_m), neighbours,
+                                                              margin_m))
             if in_pads or under_palm]
 
 
@@ -249,9 +250,10 @@ def _sweep(option: GraspOption, table_top_z: float, approach_m: float | None):
     return pads, pad_bottom, palm, tip_z + palm_up
 
 
-def _hits(option: GraspOption, neighbours, table_top_z: float, approach_m: float | None, margin_m: float):
-    """(in the pads' strips, under the palm) for each neighbour (see blockers)."""
-    pads, pad_bottom, palm, palm_bottom = _sweep(option, table_top_z, approach_m)
+def _hits(sweep, neighbours, margin_m: float):
+    """(in the pads' strips, under the palm) for each neighbour (see blockers), given the
+    option's `_sweep`."""
+    pads, pad_bottom, palm, palm_bottom = sweep
     out = []
     for other in neighbours:
         shape, top = footprint(other, margin_m), _top_z(other) + margin_m
@@ -291,10 +293,10 @@ def pushed_aside(option: GraspOption, neighbours, shapes, table_top_z: float, ap
     """(blocking, pushed): the neighbours in the way of a grasp option (as `blockers`), split
     into those the open pads would push aside (upright cylinders, see PUSH_MAX_DEPTH_M) and
     the rest. `shapes`: each neighbour's "box" or "cylinder"."""
-    pads, pad_bottom, _, _ = _sweep(option, table_top_z, approach_m)
+    sweep = _sweep(option, table_top_z, approach_m)
+    pads, pad_bottom, _, _ = sweep
     blocking, pushed = [], []
-    for i, ((in_pads, under_palm), other) in enumerate(zip(_hits(option, neighbours, table_top_z, approach_m,
-                                                                   margin_m), neighbours)):
+    for i, ((in_pads, under_palm), other) in enumerate(zip(_hits(sweep, neighbours, margin_m), neighbours)):
         if not (in_pads or under_palm):
             continue
         height = _top_z(other) - table_top_z
