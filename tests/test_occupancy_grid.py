@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
+from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid, surface_margin
 
 RES = 0.05
 
@@ -132,20 +132,43 @@ def test_rays_are_cut_at_the_grid_edge():
     assert away.unknown().all()
 
 
+def _spared(grid, pose, angles, ranges, hit, max_range):
+    """update_scan's surface margin written plainly, ray by ray: how far (cells) before its end
+    point each hit ray frees nothing (0 for the others)."""
+    s, res = grid.settings, grid.resolution_m
+    x, y, yaw = pose
+    hit = [bool(h) and np.isfinite(r) and r <= max_range for r, h in zip(ranges, hit)]
+    ends = [np.array([x + r * math.cos(yaw + a), y + r * math.sin(yaw + a)]) / res for a, r in zip(angles, ranges)]
+    spared = np.zeros(len(angles))
+    for i, angle in enumerate(angles):
+        if not hit[i]:
+            continue
+        direction = np.array([math.cos(yaw + angle), math.sin(yaw + angle)])
+        sin = 1.0
+        for j in (i - 1, i + 1):  # the surface runs to a neighbour's end point
+            if 0 <= j < len(angles) and hit[j]:
+                along = ends[j] - ends[i]
+                sin = min(sin, abs(direction[0] * along[1] - direction[1] * along[0]) / np.linalg.norm(along))
+        max_cells = s.max_surface_margin_m / res
+        spared[i] = min(s.surface_margin_cells / sin if sin > 0 else np.inf, max_cells)
+    return spared
+
+
 def _sampled_cells(grid, pose, angles, ranges, hit, max_range):
     """update_scan's cells written plainly, ray by ray and sample by sample (the same float32
-    samples every half cell): the free cells and the end cells, as sets of (row, col)."""
+    samples every half cell, a hit ray's up to its surface margin): the free cells and the end
+    cells, as sets of (row, col)."""
     res, (n_rows, n_cols) = grid.resolution_m, grid.shape
     x, y, yaw = pose
     u0, v0 = np.float32((x - grid.lower_left_xy[0]) / res), np.float32((y - grid.lower_left_xy[1]) / res)
     free, ends = set(), set()
-    for angle, r, h in zip(angles, ranges, hit):
+    for angle, r, h, spared in zip(angles, ranges, hit, _spared(grid, pose, angles, ranges, hit, max_range)):
         h = bool(h) and np.isfinite(r) and r <= max_range
         reach = (r if h else max_range) / res
         du, dv = math.cos(yaw + angle), math.sin(yaw + angle)
         for j in range(int(math.ceil(reach / 0.5)) + 1):
             t = np.float32(j * 0.5)
-            if t >= np.float32(reach):
+            if t >= np.float32(reach - spared):
                 break
             u, v = np.float32(du) * t + u0, np.float32(dv) * t + v0
             if 0 <= u < n_cols and 0 <= v < n_rows:
@@ -285,6 +308,8 @@ def test_bad_settings_are_refused_with_the_field_named():
         OccupancyGrid(GridSettings(resolution_m=0.05, size_m=16.01))
     with pytest.raises(ValueError, match="free_logodds"):
         OccupancyGrid(GridSettings(free_logodds=0.3))
+    with pytest.raises(ValueError, match="surface_margin_cells"):
+        OccupancyGrid(GridSettings(surface_margin_cells=-0.5))
 
 
 def test_a_copy_is_independent_and_shares_the_cells_until_one_writes():
@@ -318,3 +343,64 @@ def test_a_pickled_grid_comes_back_whole():
     np.testing.assert_array_equal(back.logodds, grid.logodds)
     back.update_scan(*wall_scan(), 5.0)
     assert not np.array_equal(back.logodds, grid.logodds)
+
+
+def test_rays_grazing_a_wall_whose_face_lies_on_a_cell_boundary_keep_the_wall():
+    # A wall's face on a cell boundary (x = 1.0), seen square on from 1 m, then along it from
+    # 3-4 m back and 0.2 m beside it, the pose off by +-1 cm across the wall from scan to scan
+    # (SLAM's error, a yaw error far out): a ray grazing the face then runs along the face's
+    # cells for 20 cm before it ends, clearing cells that the few rays ending there (0.8 m apart
+    # at 3 deg) do not hit.
+    angles = lidar_angles()
+
+    def scan(grid, x, y, yaw, error_m):
+        heading = angles + yaw
+        with np.errstate(divide="ignore"):
+            ranges = (1.0 - x) / np.cos(heading)
+        hit = (np.cos(heading) > 0) & (ranges <= 5.0)
+        grid.update_scan((x + error_m, y, yaw), angles, np.where(hit, ranges, 5.0), hit, 5.0)
+
+    def look(settings):
+        grid = OccupancyGrid(settings, (0.0, 0.0))
+        for k in range(4):
+            scan(grid, 0.0, 0.5, 0.0, 0.01 if k % 2 else -0.01)
+        for k, y in enumerate(np.linspace(-3.0, -2.0, 20)):
+            scan(grid, 0.8, y, math.pi / 2, 0.01 if k % 2 else -0.01)
+        return grid
+
+    def wall_rows_kept(grid):
+        """Of the rows of the stretch seen square on (y in [0.1, 0.9]), the share with an
+        occupied cell within a cell of the face's cell (the recall's tolerance)."""
+        xy = cell_centres(grid)
+        near_face = np.abs(xy[..., 0] - 1.025) < 1.5 * RES
+        rows = (xy[:, 0, 1] > 0.1) & (xy[:, 0, 1] < 0.9)
+        return float((grid.occupied() & near_face).any(axis=1)[rows].mean())
+
+    grid = look(GridSettings(resolution_m=RES, size_m=8.0))
+    assert wall_rows_kept(grid) == 1.0
+    # The floor beside the wall is still free, up to the cell before the face's.
+    xy = cell_centres(grid)
+    floor = (xy[..., 0] > 0.82) & (xy[..., 0] < 1.0 - 1.5 * RES) & (xy[..., 1] > -2.0) & (xy[..., 1] < 0.9)
+    assert floor.sum() > 50 and grid.free()[floor].all()
+    # Freeing up to each ray's end (no surface margin), much of the stretch is lost.
+    assert wall_rows_kept(look(GridSettings(resolution_m=RES, size_m=8.0, surface_margin_cells=0.0))) < 0.7
+
+
+def test_a_ray_frees_nothing_within_its_margin_of_the_surface_it_hit():
+    # Three rays from the origin onto the wall x = 1 at -10, 0 and +10 deg... (cells of 1 m)
+    angles = np.radians([-10.0, 0.0, 10.0])
+    reach = 1.0 / np.cos(angles)
+    du, dv = np.cos(angles), np.sin(angles)
+    hit = np.ones(3, bool)
+    spared = surface_margin(du * reach, dv * reach, du, dv, hit, 0.5, 20.0)
+    # ... the middle ray square to it; the outer ones at 80 deg to it.
+    np.testing.assert_allclose(spared, [0.5 / math.sin(math.radians(80))] * 3 * np.array([1, 0, 1])
+                               + np.array([0, 0.5, 0]), rtol=1e-9)
+    # Along a wall (a ray at 5 deg to it, its neighbours on it), up to the cap; a lone hit: square.
+    angles = np.radians([84.0, 85.0, 86.0])
+    reach = 1.0 / np.cos(angles)
+    du, dv = np.cos(angles), np.sin(angles)
+    spared = surface_margin(du * reach, dv * reach, du, dv, hit, 0.5, 3.0)
+    np.testing.assert_allclose(spared[1], min(0.5 / math.sin(math.radians(5.0)), 3.0))
+    lone = surface_margin(du * reach, dv * reach, du, dv, np.array([False, True, False]), 0.5, 3.0)
+    np.testing.assert_allclose(lone, [0.5, 0.5, 0.5])

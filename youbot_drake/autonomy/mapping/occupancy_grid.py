@@ -52,6 +52,14 @@ class GridSettings:
     # Keep where in each cell the hits fell (for scan matching against the map); it costs the
     # mapper a few per cent, so only when asked.
     track_hits: bool = False
+    # A hit ray frees no cell where it runs within this distance (cells) of the surface it hit
+    # (surface_margin: the line to a neighbouring ray's end point): a ray grazing a wall or a
+    # table's rim at a shallow angle runs along the surface's own cells for a long way before
+    # it ends, and cleared them (SLAM on house_2022, seed 1: wall faces on cell boundaries lost
+    # stretches of wall, the occupied recall 0.945 against 0.976 with the margin, scans redrawn).
+    # Whichever the angle, at most max_surface_margin_m of the ray is spared.
+    surface_margin_cells: float = 0.5
+    max_surface_margin_m: float = 1.0
 
     @property
     def cells_per_side(self) -> int:
@@ -68,6 +76,10 @@ class GridSettings:
             out.append(("hit_logodds", "a positive increment", self.hit_logodds))
         if not self.free_logodds < 0:
             out.append(("free_logodds", "a negative increment", self.free_logodds))
+        if not self.surface_margin_cells >= 0:
+            out.append(("surface_margin_cells", "a margin >= 0 (cells)", self.surface_margin_cells))
+        if not self.max_surface_margin_m >= 0:
+            out.append(("max_surface_margin_m", "a length >= 0 (m)", self.max_surface_margin_m))
         if not (self.min_logodds <= self.free_below_logodds < self.occupied_above_logodds <= self.max_logodds):
             out.append(("free_below_logodds", "min <= free_below < occupied_above <= max (log-odds)",
                         (self.min_logodds, self.free_below_logodds, self.occupied_above_logodds,
@@ -177,9 +189,10 @@ class OccupancyGrid:
 
         angles [N] rad in the sensor frame, ranges [N] m, hit [N] (bool or 0/1): a hit ray marks
         its end cell occupied and the cells before it free; a ray without a hit (or with a range
-        beyond max_range_m) clears free space up to max_range_m. Rays are cut where they leave
-        the grid. Each cell changes once per scan, however many rays cross it; a cell that one
-        ray ends in and another crosses counts as a hit.
+        beyond max_range_m) clears free space up to max_range_m. A hit ray frees nothing where it
+        runs within settings.surface_margin_cells of the surface it hit (surface_margin). Rays
+        are cut where they leave the grid. Each cell changes once per scan, however many rays
+        cross it; a cell that one ray ends in and another crosses counts as a hit.
         """
         x, y, yaw = (float(v) for v in sensor_pose_xyyaw)
         angles = np.asarray(angles, dtype=float)
@@ -198,6 +211,13 @@ class OccupancyGrid:
         v0 = (y - self.lower_left_xy[1]) / res
         t_in, t_out = _slab(u0, du, n_cols, v0, dv, n_rows)
         t_end = np.minimum(reach, t_out)
+        # Where each ray's free trace stops (cells along it): a hit ray short of its end point.
+        t_free = t_end
+        margin = self.settings.surface_margin_cells
+        if margin > 0 and hit.any():
+            spared = surface_margin(u0 + du * reach, v0 + dv * reach, du, dv, hit, margin,
+                                    self.settings.max_surface_margin_m / res)
+            t_free = np.where(hit, np.minimum(t_end, reach - spared), t_end)
 
         # The rays in groups of similar length (RAY_GROUPS, by their order of length), each
         # group's rays sampled at the same steps t up to its longest ray's end: most samples
@@ -213,7 +233,7 @@ class OccupancyGrid:
         edge = not (-0.5 < min(u0, u_end.min()) and max(u0, u_end.max()) < n_cols - 0.5
                     and -0.5 < min(v0, v_end.min()) and max(v0, v_end.max()) < n_rows - 0.5)
         du32, dv32 = du.astype(np.float32), dv.astype(np.float32)
-        t_end32, t_in32 = t_end.astype(np.float32), t_in.astype(np.float32)
+        t_free32, t_in32 = t_free.astype(np.float32), t_in.astype(np.float32)
         for rays in np.array_split(np.argsort(t_end, kind="stable"), min(RAY_GROUPS, angles.size)):
             m = max(int(math.ceil(max(float(t_end[rays[-1]]), 0.0) / RAY_STEP_CELLS)), 1)
             t = np.arange(m, dtype=np.float32) * np.float32(RAY_STEP_CELLS)
@@ -229,7 +249,7 @@ class OccupancyGrid:
                 np.clip(cv, 0, n_rows - 1, out=cv)
             np.multiply(cv, n_cols, out=cv)
             np.add(cv, cu, out=cv)
-            np.greater_equal(t, t_end32[rays, None], out=beyond)
+            np.greater_equal(t, t_free32[rays, None], out=beyond)
             if outside:
                 beyond |= t < t_in32[rays, None]
             np.putmask(cv, beyond, n_rows * n_cols)
@@ -352,6 +372,27 @@ class OccupancyGrid:
         from youbot_drake.autonomy.mapping import ros_map
 
         return ros_map.from_ros_map(path_stem, settings)
+
+
+def surface_margin(end_u, end_v, du, dv, hit, margin_cells: float, max_cells: float) -> np.ndarray:
+    """Per ray of a scan (in scan order), how far before its end point (cells along the ray) it
+    comes within margin_cells of the surface it hit: margin_cells / sin(incidence), at most
+    max_cells. The surface at a hit runs to a neighbouring ray's end point (end_u, end_v: cells),
+    of whichever neighbour that is a hit makes the shallower angle with the ray: at a silhouette
+    (a table's rim seen edge on, a wall's end) the neighbour beyond the edge lies far behind,
+    and the ray is taken as grazing, which it is. A ray with no hit beside it is taken as square
+    to its surface (margin_cells). du, dv: the rays' unit directions."""
+    sin = np.ones(du.shape)
+    for mine, theirs in ((slice(1, None), slice(None, -1)), (slice(None, -1), slice(1, None))):
+        t_u, t_v = end_u[theirs] - end_u[mine], end_v[theirs] - end_v[mine]
+        length = np.hypot(t_u, t_v)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            side = np.abs(du[mine] * t_v - dv[mine] * t_u) / length
+        usable = hit[mine] & hit[theirs] & (length > 1e-9)
+        sin[mine] = np.where(usable, np.minimum(sin[mine], side), sin[mine])
+    if max_cells <= 0:
+        return np.zeros(du.shape)
+    return margin_cells / np.maximum(sin, margin_cells / max_cells)
 
 
 def _unique(values: np.ndarray) -> np.ndarray:

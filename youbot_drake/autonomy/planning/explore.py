@@ -10,7 +10,10 @@ robot turns to the next goal without driving there, and without stopping; a fron
 still there after being in view (the edge of a shadow, a wall's face seen both ways) is
 remembered as seen and no longer counts as a frontier.
 A goal the robot makes no progress towards for a while is blacklisted, so a frontier it cannot
-reach (behind a gap narrower than the robot, say) does not hold the exploration up. Its memory
+reach (behind a gap narrower than the robot, say) does not hold the exploration up. A new goal
+restarts that timer, but not a goal dropped for another a moment ago: a robot torn between two
+goals (a frontier on a table's rim that the map shows reachable one second and not the next, and
+one across the house) gets to neither, and going back and forth is no progress. Its memory
 is small (cells and waypoints, no search results), so it sits in the planner system's state
 cheaply.
 """
@@ -62,6 +65,11 @@ class ExploreSettings:
     stuck_progress_m: float = 0.15
     # ... for this long (s).
     stuck_time_s: float = 8.0
+    # A goal further than this (m) from the last is a new goal, and restarts that timer ...
+    goal_switch_m: float = 0.5
+    # ... unless it lies as near one dropped for another within this long (s): then the timer
+    # runs on, and the goal's closest approach yet is the mark to beat.
+    flip_window_s: float = 10.0
 
 
 class Explorer:
@@ -76,6 +84,8 @@ class Explorer:
         self.planned_at = -np.inf
         self.best_distance = np.inf
         self.progress_at = 0.0
+        # Goals dropped for another within the flip window: (x, y, closest approach, when), m, s.
+        self.dropped = np.empty((0, 4))
         self.plans = 0
         # Where a start too near a wall escapes to (the plan's entry cell), if it is.
         self.escape_xy = None
@@ -102,6 +112,7 @@ class Explorer:
         elif t - self.progress_at > s.stuck_time_s:
             self.blacklist.add(self.goal_cell)
             self.goal_cell = None
+            self.dropped = self.dropped[:0]  # the next goal starts afresh
         if arrived:
             self.goal_cell = None
         return twist, False
@@ -129,6 +140,7 @@ class Explorer:
     def _plan(self, grid, pose, t: float, s: ExploreSettings) -> bool:
         # The map holds this tick's scan already: a frontier cell in view now is one the lidar
         # has looked at and not seen past.
+        pursuing = self.goal_cell is not None  # not reached, nor given up
         seen = self.seen(grid.shape)
         frontier = frontier_mask(grid) & ~seen
         cells = np.argwhere(frontier)
@@ -151,7 +163,21 @@ class Explorer:
         waypoints[0] = pose[:2]  # start from where the robot is, not its cell's centre
         plan = goal.plan
         self.escape_xy = grid.cell_to_world(plan.entry_cell) if plan.entry_cell != plan.start_cell else None
-        if self.goal_xy is None or np.linalg.norm(goal.xy - self.goal_xy) > 0.5:
-            self.best_distance, self.progress_at = np.inf, t
+        if self.goal_xy is None or np.linalg.norm(goal.xy - self.goal_xy) > s.goal_switch_m:
+            self._switch(goal.xy, pursuing, t, s)
         self.goal_cell, self.goal_xy, self.waypoints = goal.cell, goal.xy, waypoints
         return True
+
+    def _switch(self, xy, dropping: bool, t: float, s: ExploreSettings) -> None:
+        """The stuck timer for a new goal at xy: restarted, unless xy is a goal dropped for
+        another within the flip window (`dropping`: the goal driven to is dropped now, not
+        reached or given up)."""
+        dropped = self.dropped[t - self.dropped[:, 3] <= s.flip_window_s]
+        if dropping:
+            dropped = np.vstack([dropped, [*self.goal_xy, self.best_distance, t]])
+        self.dropped = dropped
+        back = np.hypot(dropped[:, 0] - xy[0], dropped[:, 1] - xy[1]) <= s.goal_switch_m
+        if back.any():
+            self.best_distance = float(dropped[back, 2].min())
+        else:
+            self.best_distance, self.progress_at = np.inf, t
