@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from tests.test_scan_matching import ANGLES, CORRIDOR, CORRIDOR_TOUR, ROOM, ROOM_TOUR, cast
+from tests.test_scan_matching import ANGLES, CORRIDOR, CORRIDOR_TOUR, ROOM, ROOM_TOUR, box, cast
 from youbot_drake.autonomy.estimation.scan_matching import (
     LikelihoodField, LikelihoodFieldSettings, scan_endpoints_base, scan_rays)
-from youbot_drake.autonomy.estimation.slam_matching import MatchSettings, PooledField, correlative_search, match
+from youbot_drake.autonomy.estimation.slam_matching import MatchSettings, PooledField, correlative_search, match, refine
 from youbot_drake.autonomy.mapping.mapper import sensor_pose
 from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
 
@@ -84,3 +84,23 @@ def test_in_a_corridor_the_prior_holds_the_pose_along_it_and_the_scan_across_it(
 def test_a_window_wider_than_the_border_is_refused(room):
     with pytest.raises(ValueError, match="window_xy_m"):
         correlative_search(room, np.zeros(3), np.ones((3, 2)), 2.0, 0.1, 0.01)
+
+
+def test_a_thin_diagonal_wall_seen_from_both_sides_explains_its_endpoints():
+    # A wall 0.1 m thick at 35 deg, mapped from both sides: its staircase puts both faces' cells
+    # in the same 3 x 3 blocks, where the map shows no straight face. At the true pose its
+    # endpoints still count as explained (within 4 cm of a mapped hit point), so that tracking
+    # does not take a good fit for a bad one.
+    d = np.array([math.cos(math.radians(35)), math.sin(math.radians(35))])
+    n = np.array([-d[1], d[0]])
+    p0, q0 = np.array([-1.5, -1.0]), np.array([-1.5, -1.0]) + 0.1 * n
+    p1, q1 = p0 + 3.0 * d, q0 + 3.0 * d
+    room = box(-3.0, -2.0, 3.0, 2.0) + [(*p0, *p1), (*q0, *q1), (*p0, *q0), (*p1, *q1)]
+    tour = [(0.5, -1.2, 2.0), (1.8, -0.5, 2.6), (-2.0, 1.0, -0.9), (-1.2, 1.5, -1.2), (1.0, -1.5, 1.5),
+            (-2.3, 0.5, -0.5)]
+    field = LikelihoodField(tracked_map(room, tour), LikelihoodFieldSettings(sigma_m=0.03))
+    for true in [(0.6, -1.0, 2.3), (-1.8, 1.2, -1.0), (0.2, -0.2, 2.2)]:
+        true = np.array(true)
+        pose, _, inliers = refine(field, true, endpoints_at(room, true, 96),
+                                MatchSettings(refine_iterations=0, point_inlier_m=0.04))
+        assert inliers > 0.9, (true, inliers)

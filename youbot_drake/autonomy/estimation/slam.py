@@ -86,9 +86,15 @@ class SlamSettings:
     # millimetres off, so it hit something the map does not hold yet; a wall's far face, say,
     # whose near face lies 10 cm away (at 0.15 m, such endpoints pulled the pose 10 cm back
     # within 0.3 s: house_2022 replay, seed 0).
+    # An endpoint within 4 cm of a mapped hit point where the map shows no straight face counts
+    # as explained: a thin diagonal wall seen from both sides has no straight face in the map,
+    # and its endpoints put the fit under track_min_inliers for seconds on end (house_diagonal
+    # seed 0: 1 deg of yaw lost on odometry alone, pose RMSE 4.7 cm; 0.3 cm with it, the run's
+    # readings replayed). Closures keep the strict count.
     track: MatchSettings = dc.field(default_factory=lambda: MatchSettings(
         window_xy_m=0.15, window_yaw_rad=math.radians(4.0), refine_iterations=3,
-        prior_xy_std_m=0.02, prior_yaw_std_rad=math.radians(1.0), huber_m=0.01, max_residual_m=0.05))
+        prior_xy_std_m=0.02, prior_yaw_std_rad=math.radians(1.0), huber_m=0.01, max_residual_m=0.05,
+        point_inlier_m=0.04))
     # Below this share of explained endpoints the refined pose is not trusted: the search runs.
     track_min_inliers: float = 0.6
     keyframe_distance_m: float = 0.3

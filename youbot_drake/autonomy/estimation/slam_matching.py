@@ -47,6 +47,11 @@ class MatchSettings:
     # this much, and the rays' errors to be as shared as if there were only effective_rays.
     residual_std_m: float = 0.02
     effective_rays: float = 16.0
+    # An inlier lies within 2 residual_std_m of its face; where the map shows no straight face
+    # (a corner, a lone cell, a thin diagonal wall seen from both sides, whose staircase puts
+    # both faces' cells in each 3 x 3 block), within this distance (m) of the nearest mapped hit
+    # point (0: never an inlier there). Tracking's: see SlamSettings.track.
+    point_inlier_m: float = 0.0
     # A Gaussian prior around the guess (the odometry's prediction), in the search and the
     # refinement: along a direction the scan does not see (a corridor's length) the match stays
     # near the guess instead of wandering on the map's noise. inf: none (a loop closure's search).
@@ -60,7 +65,7 @@ class SlamMatch:
     search_pose: np.ndarray  # (3,) the correlative search's best
     score: float  # the search's score (tempered: the field's values summed, times effective_rays / k; with the prior)
     information: np.ndarray  # (3, 3) of the refined pose, in (x, y, yaw)
-    inlier_fraction: float  # endpoints within 2 residual_std_m of their face, after refinement
+    inlier_fraction: float  # endpoints within 2 residual_std_m of their face (or point_inlier_m of a hit point), after refinement
     blocks_searched: int  # low-resolution blocks the search opened (of blocks_total)
     blocks_total: int
     # False when the refinement slid off the search's pose (see match): the pose is then the
@@ -197,7 +202,8 @@ def refine(field: LikelihoodField, pose, endpoints, settings: MatchSettings,
         ok = explained & straight
         usable = ok & (abs_r < settings.max_residual_m)
         n_usable = np.count_nonzero(usable)
-        inliers = np.count_nonzero(ok & (abs_r < 2 * settings.residual_std_m)) / k
+        near_point = explained & ~straight & (np.hypot(wx - px, wy - py) < settings.point_inlier_m)
+        inliers = (np.count_nonzero(ok & (abs_r < 2 * settings.residual_std_m)) + np.count_nonzero(near_point)) / k
         # The Jacobian's rows: the normal, and d residual / d yaw (d world / d yaw = (-ry, rx)).
         np.negative(ty, out=jac[0])
         jac[1] = tx
