@@ -150,7 +150,8 @@ def _spared(grid, pose, angles, ranges, hit, max_range):
                 along = ends[j] - ends[i]
                 sin = min(sin, abs(direction[0] * along[1] - direction[1] * along[0]) / np.linalg.norm(along))
         max_cells = s.max_surface_margin_m / res
-        spared[i] = min(s.surface_margin_cells / sin if sin > 0 else np.inf, max_cells)
+        if s.surface_margin_cells > 0:
+            spared[i] = min(s.surface_margin_cells / sin if sin > 0 else np.inf, max_cells)
     return spared
 
 
@@ -180,10 +181,12 @@ def _sampled_cells(grid, pose, angles, ranges, hit, max_range):
     return free - ends, ends
 
 
+@pytest.mark.parametrize("margin", [0.0, 0.5])
 @pytest.mark.parametrize("pose", [(0.3, -0.2, 0.4), (1.9, 1.7, 0.8), (-1.95, 0.1, 3.0), (-2.6, 0.3, 0.2)])
-def test_a_scan_changes_the_cells_its_rays_sample_once_each(pose):
-    # Inside the grid, rays running off its edge, a sensor on the edge, and one outside it.
-    grid = small_grid(size_m=4.0)
+def test_a_scan_changes_the_cells_its_rays_sample_once_each(pose, margin):
+    # Inside the grid, rays running off its edge, a sensor on the edge, and one outside it;
+    # without and with a surface margin.
+    grid = OccupancyGrid(GridSettings(resolution_m=RES, size_m=4.0, surface_margin_cells=margin))
     rng = np.random.default_rng(7)
     angles = lidar_angles()
     ranges = rng.uniform(0.05, 4.0, angles.size)
@@ -376,7 +379,7 @@ def test_rays_grazing_a_wall_whose_face_lies_on_a_cell_boundary_keep_the_wall():
         rows = (xy[:, 0, 1] > 0.1) & (xy[:, 0, 1] < 0.9)
         return float((grid.occupied() & near_face).any(axis=1)[rows].mean())
 
-    grid = look(GridSettings(resolution_m=RES, size_m=8.0))
+    grid = look(GridSettings(resolution_m=RES, size_m=8.0, surface_margin_cells=0.5))
     assert wall_rows_kept(grid) == 1.0
     # The floor beside the wall is still free, up to the cell before the face's.
     xy = cell_centres(grid)

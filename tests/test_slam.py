@@ -150,6 +150,15 @@ def test_the_wiring_refuses_gps_compass_and_beacons_in_1_iv(name):
         check_wiring(builder.Build(), "1.iv", manipulation=True)
 
 
+def test_the_1_iv_map_is_drawn_with_the_surface_margin_and_the_others_without():
+    from youbot_drake.autonomy.estimation.slam import SLAM_SURFACE_MARGIN_CELLS
+
+    assert SLAM_SURFACE_MARGIN_CELLS > 0
+    for localization, margin in (("slam", SLAM_SURFACE_MARGIN_CELLS), ("gps", 0.0), ("beacons", 0.0)):
+        grid = make_autonomy(localization, PERIOD).GetSubsystemByName("mapper").GetOutputPort("grid").Allocate()
+        assert grid.get_value().settings.surface_margin_cells == margin, localization
+
+
 def test_the_other_modes_autonomies_are_refused_in_1_iv():
     for localization in ("gps", "beacons", "beacons-5m"):
         with pytest.raises(WiringError, match="1.iv does not let"):

@@ -86,10 +86,11 @@ def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = M
     slam = estimator.HasOutputPort("keyframes")
     if localization in START_FRAME_MODES:
         # The map frame is the start pose: the grid is centred there, wide enough for the house
-        # wherever the robot starts in it.
+        # wherever the robot starts in it, and drawn with the SLAM map's surface margin.
         center_xy = (0.0, 0.0)
-        if mapper.grid.size_m < slam_grid_settings().size_m:
-            mapper = dc.replace(mapper, grid=dc.replace(mapper.grid, size_m=slam_grid_settings().size_m))
+        slam_grid = slam_grid_settings()
+        mapper = dc.replace(mapper, grid=dc.replace(mapper.grid, size_m=max(mapper.grid.size_m, slam_grid.size_m),
+                                                    surface_margin_cells=slam_grid.surface_margin_cells))
     if slam:
         mapper = dc.replace(mapper, ray_interleave=SLAM_RAY_INTERLEAVE)
     mapping = builder.AddNamedSystem("mapper", Mapper(period_s, center_xy, mapper, initial_grid=initial_grid,

@@ -67,9 +67,19 @@ SLAM_GRID_SIZE_M = 2 * 15.0 + 2.0
 SLAM_RAY_INTERLEAVE = 2
 
 
+# The grids' surface margin in 1.iv (GridSettings.surface_margin_cells): in the start frame, wall
+# faces fall anywhere in their cells, and a pose a few millimetres off across a face let rays
+# grazing it clear its cells (house_2022 seed 1, the run's scans redrawn at the SLAM poses:
+# occupied recall 0.945 without, 0.976 with half a cell). With GPS it gained nothing (recall
+# 0.986, 0.985) and changed the exploration's path (house_2022 seed 0: done at 97 s, 107 s).
+SLAM_SURFACE_MARGIN_CELLS = 0.5
+
+
 def slam_grid_settings(track_hits: bool = False) -> GridSettings:
-    """The grid of a map centred on the start pose (the SLAM map, and the mapper's in 1.iv)."""
-    return GridSettings(size_m=SLAM_GRID_SIZE_M, track_hits=track_hits)
+    """The grid of a map centred on the start pose (the SLAM map, its closure submaps (resized),
+    and the mapper's in 1.iv)."""
+    return GridSettings(size_m=SLAM_GRID_SIZE_M, track_hits=track_hits,
+                        surface_margin_cells=SLAM_SURFACE_MARGIN_CELLS)
 
 
 @dc.dataclass
@@ -258,7 +268,7 @@ class Slam:
         j = old[int(np.argmin(distance))]
         submap = [i for i in range(max(0, j - s.closure_submap_keyframes), j + s.closure_submap_keyframes + 1)
                   if i in set(old)]
-        grid = OccupancyGrid(GridSettings(size_m=s.closure_submap_size_m, track_hits=True),
+        grid = OccupancyGrid(dc.replace(slam_grid_settings(track_hits=True), size_m=s.closure_submap_size_m),
                              tuple(np.round(self.keyframes[j].pose[:2] / 0.05) * 0.05))
         for i in submap:
             f = self.keyframes[i]

@@ -55,10 +55,10 @@ class GridSettings:
     # A hit ray frees no cell where it runs within this distance (cells) of the surface it hit
     # (surface_margin: the line to a neighbouring ray's end point): a ray grazing a wall or a
     # table's rim at a shallow angle runs along the surface's own cells for a long way before
-    # it ends, and cleared them (SLAM on house_2022, seed 1: wall faces on cell boundaries lost
-    # stretches of wall, the occupied recall 0.945 against 0.976 with the margin, scans redrawn).
-    # Whichever the angle, at most max_surface_margin_m of the ray is spared.
-    surface_margin_cells: float = 0.5
+    # it ends, and clears them where the pose is a few millimetres off across the face (SLAM's
+    # map in 1.iv: estimation/slam.py sets it). Whichever the angle, at most
+    # max_surface_margin_m of the ray is spared. 0: every ray frees up to its end.
+    surface_margin_cells: float = 0.0
     max_surface_margin_m: float = 1.0
 
     @property
