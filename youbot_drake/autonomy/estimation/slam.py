@@ -67,9 +67,19 @@ SLAM_GRID_SIZE_M = 2 * 15.0 + 2.0
 SLAM_RAY_INTERLEAVE = 2
 
 
+# The grids' surface margin in 1.iv (GridSettings.surface_margin_cells): in the start frame, wall
+# faces fall anywhere in their cells, and a pose a few millimetres off across a face let rays
+# grazing it clear its cells (house_2022 seed 1, the run's scans redrawn at the SLAM poses:
+# occupied recall 0.945 without, 0.976 with half a cell). With GPS it gained nothing (recall
+# 0.986, 0.985) and changed the exploration's path (house_2022 seed 0: done at 97 s, 107 s).
+SLAM_SURFACE_MARGIN_CELLS = 0.5
+
+
 def slam_grid_settings(track_hits: bool = False) -> GridSettings:
-    """The grid of a map centred on the start pose (the SLAM map, and the mapper's in 1.iv)."""
-    return GridSettings(size_m=SLAM_GRID_SIZE_M, track_hits=track_hits)
+    """The grid of a map centred on the start pose (the SLAM map, its closure submaps (resized),
+    and the mapper's in 1.iv)."""
+    return GridSettings(size_m=SLAM_GRID_SIZE_M, track_hits=track_hits,
+                        surface_margin_cells=SLAM_SURFACE_MARGIN_CELLS)
 
 
 @dc.dataclass
@@ -86,9 +96,15 @@ class SlamSettings:
     # millimetres off, so it hit something the map does not hold yet; a wall's far face, say,
     # whose near face lies 10 cm away (at 0.15 m, such endpoints pulled the pose 10 cm back
     # within 0.3 s: house_2022 replay, seed 0).
+    # An endpoint within 4 cm of a mapped hit point where the map shows no straight face counts
+    # as explained: a thin diagonal wall seen from both sides has no straight face in the map,
+    # and its endpoints put the fit under track_min_inliers for seconds on end (house_diagonal
+    # seed 0: 1 deg of yaw lost on odometry alone, pose RMSE 4.7 cm; 0.3 cm with it, the run's
+    # readings replayed). Closures keep the strict count.
     track: MatchSettings = dc.field(default_factory=lambda: MatchSettings(
         window_xy_m=0.15, window_yaw_rad=math.radians(4.0), refine_iterations=3,
-        prior_xy_std_m=0.02, prior_yaw_std_rad=math.radians(1.0), huber_m=0.01, max_residual_m=0.05))
+        prior_xy_std_m=0.02, prior_yaw_std_rad=math.radians(1.0), huber_m=0.01, max_residual_m=0.05,
+        point_inlier_m=0.04))
     # Below this share of explained endpoints the refined pose is not trusted: the search runs.
     track_min_inliers: float = 0.6
     keyframe_distance_m: float = 0.3
@@ -252,7 +268,7 @@ class Slam:
         j = old[int(np.argmin(distance))]
         submap = [i for i in range(max(0, j - s.closure_submap_keyframes), j + s.closure_submap_keyframes + 1)
                   if i in set(old)]
-        grid = OccupancyGrid(GridSettings(size_m=s.closure_submap_size_m, track_hits=True),
+        grid = OccupancyGrid(dc.replace(slam_grid_settings(track_hits=True), size_m=s.closure_submap_size_m),
                              tuple(np.round(self.keyframes[j].pose[:2] / 0.05) * 0.05))
         for i in submap:
             f = self.keyframes[i]
