@@ -15,6 +15,7 @@ is small (cells and waypoints, no search results), so it sits in the planner sys
 cheaply.
 """
 
+import copy
 import dataclasses as dc
 import math
 
@@ -83,6 +84,16 @@ class Explorer:
         # grid, so that Drake's copy of this state every tick stays small); None: none yet.
         self.seen_bits = None
 
+    # Drake deep-copies the diagram's abstract state twice at each unrestricted update, four
+    # times a control period: a copy shares this memory's arrays, which are never written in
+    # place (every change binds a new array, made read-only so that a write in place fails),
+    # and has its own blacklist (which binds a new array of cells for each cell added).
+    def __deepcopy__(self, memo):
+        twin = object.__new__(Explorer)
+        twin.__dict__.update(self.__dict__)
+        twin.blacklist = copy.copy(self.blacklist)
+        return twin
+
     def step(self, grid, pose, t: float, s: ExploreSettings):
         """One control tick: (body twist, finished)."""
         if (self.goal_cell is None or t - self.planned_at >= s.replan_period_s
@@ -136,7 +147,7 @@ class Explorer:
         if len(looked_at):
             seen[looked_at[:, 0], looked_at[:, 1]] = True
             frontier[looked_at[:, 0], looked_at[:, 1]] = False
-            self.seen_bits = np.packbits(seen)
+            self.seen_bits = _frozen(np.packbits(seen))
         goal = next_goal(grid, pose[:2], s.planner, self.blacklist, robot_yaw=float(pose[2]), frontier=frontier,
                          previous_cell=self.goal_cell)
         self.planned_at = t
@@ -150,8 +161,14 @@ class Explorer:
         waypoints = waypoints_to_world(cells, grid)
         waypoints[0] = pose[:2]  # start from where the robot is, not its cell's centre
         plan = goal.plan
-        self.escape_xy = grid.cell_to_world(plan.entry_cell) if plan.entry_cell != plan.start_cell else None
+        self.escape_xy = _frozen(grid.cell_to_world(plan.entry_cell)) if plan.entry_cell != plan.start_cell else None
         if self.goal_xy is None or np.linalg.norm(goal.xy - self.goal_xy) > 0.5:
             self.best_distance, self.progress_at = np.inf, t
-        self.goal_cell, self.goal_xy, self.waypoints = goal.cell, goal.xy, waypoints
+        self.goal_cell, self.goal_xy, self.waypoints = goal.cell, _frozen(goal.xy.copy()), _frozen(waypoints)
         return True
+
+
+def _frozen(array: np.ndarray) -> np.ndarray:
+    """The array, made read-only (the explorer's copies share it: see Explorer.__deepcopy__)."""
+    array.flags.writeable = False
+    return array

@@ -56,6 +56,13 @@ class GoTo:
         self.planned_at = -math.inf
         self.started_at = None
 
+    # Drake deep-copies the diagram's abstract state several times a control period: a copy
+    # shares the arrays, which are never written in place (a new route binds a new array).
+    def __deepcopy__(self, memo):
+        twin = object.__new__(GoTo)
+        twin.__dict__.update(self.__dict__)
+        return twin
+
     def step(self, grid, pose, t: float, s: GoToSettings = GoToSettings()):
         pose = np.asarray(pose, dtype=float)
         if self.started_at is None:

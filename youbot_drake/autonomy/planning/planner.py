@@ -108,6 +108,16 @@ class Navigation:
         self.explorer: Explorer | None = None
         self.goto: GoTo | None = None
 
+    # Drake deep-copies the diagram's abstract state twice at each unrestricted update (four a
+    # control period): the goal is frozen and shared, the explorer and the goto copy themselves
+    # cheaply (sharing the arrays they never write in place).
+    def __deepcopy__(self, memo):
+        twin = object.__new__(Navigation)
+        twin.__dict__.update(self.__dict__)
+        twin.explorer = None if self.explorer is None else self.explorer.__deepcopy__(memo)
+        twin.goto = None if self.goto is None else self.goto.__deepcopy__(memo)
+        return twin
+
     def step(self, goal: PlannerGoal, t: float, pose, grid, scan, s: PlannerSettings) -> np.ndarray:
         """One control tick towards `goal`: the body twist; `state` says how it stands. `grid`
         and `scan` are called for when the goal needs them (the map; the lidar's Scan)."""

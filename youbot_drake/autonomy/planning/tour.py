@@ -32,8 +32,13 @@ def leg_lengths(passable: np.ndarray, cells, block_m: float) -> np.ndarray:
     costs[cells[:, 0], cells[:, 1]] = 1.0
     out = np.zeros((k, k))
     straight = np.hypot(*(cells[:, None, :] - cells[None, :, :]).transpose(2, 0, 1)) * block_m
+    # One search object for the k searches (its set-up costs about as much as a search;
+    # find_costs starts each search afresh), and each search stops once it has settled every
+    # cell of `cells` (Dijkstra: their costs are final then), not after the whole grid.
+    mcp = MCP_Geometric(costs, sampling=(block_m, block_m))
+    ends = [tuple(cell) for cell in cells]
     for i in range(k):
-        found, _ = MCP_Geometric(costs, sampling=(block_m, block_m)).find_costs([tuple(cells[i])])
+        found, _ = mcp.find_costs([ends[i]], ends=ends)
         out[i] = found[cells[:, 0], cells[:, 1]]
     return np.where(np.isfinite(out), out, 2.0 * straight)
 
