@@ -13,7 +13,9 @@ robot's program knows nothing of it.
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses as dc
+import sys
 
 import numpy as np
 from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, ProximityProperties, Role
@@ -147,15 +149,37 @@ class ObjectSleep:
                     self._sleep(i, plant_context, scene_graph_context)
 
 
+# glibc's malloc gives a freed block of more than its mmap threshold (128 kB at first, then as
+# big as the largest freed so far) back to the kernel, and the heap's free top beyond 128 kB,
+# and the next block is fresh zeroed pages: every control tick frees and allocates arrays of
+# a few hundred kB (the grid's copies, the costmap, the planner's searches). Measured on a
+# GPS exploration of house_2022: 410 000 page faults and 0.65-0.9 s of system time, against
+# 58 000 and 0.26-0.33 s with freed memory kept for reuse (these settings: mmap above 64 MB
+# only, trim a free top above 256 MB, grow the heap 16 MB at a time).
+_MALLOPT = ((-3, 64 << 20), (-1, 256 << 20), (-2, 16 << 20))  # M_MMAP_THRESHOLD, M_TRIM_THRESHOLD, M_TOP_PAD
+
+
+def keep_freed_memory() -> None:
+    """Sets glibc's malloc to keep freed memory in the process (see _MALLOPT); nothing elsewhere."""
+    if not sys.platform.startswith("linux"):
+        return
+    mallopt = getattr(ctypes.CDLL(None), "mallopt", None)
+    if mallopt is not None:
+        for option, value in _MALLOPT:
+            mallopt(option, value)
+
+
 class StationSimulation:
     """A simulator for a diagram holding the station, stepped one control period at a time.
 
     `advance_to(t)` runs in steps of the scenario's control period; between steps it lets
     resting objects sleep (unless `sleep_objects=False`, for the purest physics) and calls
-    `on_step(self)` if given, e.g. to fix inputs or print progress.
+    `on_step(self)` if given, e.g. to fix inputs or print progress. Making one sets the
+    process's malloc to keep freed memory (keep_freed_memory).
     """
 
     def __init__(self, diagram, station, scenario, sleep_objects: bool = True):
+        keep_freed_memory()
         self.diagram = diagram
         self.station = station
         self.scenario = scenario

@@ -103,11 +103,12 @@ class OccupancyGrid:
     # Drake deep-copies abstract state twice at every unrestricted update, and the mapper's
     # update writes one of the copies: so a copy shares the cells with its original until one
     # of them writes (copy on write), and shares the scratch, which holds nothing between
-    # calls. Measured: two whole copies, 93 us a tick, against one array copy.
+    # calls, and the settings, which nothing changes once the grid is made (a copy of them
+    # took two thirds of the copy's time). Measured: two whole copies, 93 us a tick, against
+    # one array copy.
     def __deepcopy__(self, memo):
         twin = object.__new__(type(self))
         twin.__dict__.update(self.__dict__)
-        twin.settings = dc.replace(self.settings)
         self._shared = twin._shared = True
         return twin
 
