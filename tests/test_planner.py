@@ -4,6 +4,7 @@ The pose input follows the drive command kinematically (an ideal base): each con
 the planner ticks, and the pose advances by the commanded body twist over the period.
 """
 
+import copy
 import math
 
 import numpy as np
@@ -11,7 +12,7 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from youbot_drake import ticks
-from youbot_drake.autonomy.planning.planner import Planner, PlannerGoal
+from youbot_drake.autonomy.planning.planner import Navigation, Planner, PlannerGoal, PlannerSettings
 from youbot_drake.planar import rotate, wrap_angle
 from synthetic_maps import TABLE_XY, room_with_table
 
@@ -139,3 +140,28 @@ def test_wander_drives_on_the_scan_and_stop_stops():
 def test_an_unknown_goal_kind_is_refused():
     with pytest.raises(ValueError, match="'fly'.*stop, wander, explore, pose"):
         PlannerGoal(1, "fly")
+
+
+def test_a_copy_of_the_planners_memory_is_its_own():
+    # Drake copies the planner's state twice a tick; the copies share the arrays, which are
+    # read-only, and every change binds new ones (Navigation.__deepcopy__).
+    grid = room_with_table(unknown_corner=True)
+    settings = PlannerSettings()
+    memory = Navigation()
+    pose = np.array([0.0, -1.5, 0.0])
+    memory.step(PlannerGoal(1, "explore"), 0.0, pose, lambda: grid, None, settings)
+    explorer = memory.explorer
+    waypoints, plans = explorer.waypoints.copy(), explorer.plans
+    with pytest.raises(ValueError):
+        explorer.waypoints[0, 0] = 1.0
+    twin = copy.deepcopy(memory)
+    assert twin.explorer is not explorer and twin.explorer.waypoints is explorer.waypoints
+    twin.explorer.blacklist.add(twin.explorer.goal_cell)
+    twin.step(PlannerGoal(1, "explore"), 5.0, pose + [0.3, 0.2, 0.5], lambda: grid, None, settings)  # re-plans
+    assert twin.explorer.plans == plans + 1 and len(twin.explorer.blacklist) == 1
+    assert explorer.plans == plans and len(explorer.blacklist) == 0
+    assert np.array_equal(explorer.waypoints, waypoints)
+    memory.step(PlannerGoal(2, "pose", pose=(1.0, -0.78, 0.0)), 6.0, pose, lambda: grid, None, settings)
+    twin = copy.deepcopy(memory)
+    twin.goto.stage = "dock"
+    assert memory.goto.stage == "route" and twin.goal is memory.goal
