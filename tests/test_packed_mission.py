@@ -70,7 +70,26 @@ def test_the_free_lying_box_is_picked_first_with_its_four_neighbours_as_obstacle
     assert math.isclose(request.object_width_m, m._option.width_m)
     bench.arm_says("held", "held at 49 mm")
     assert bench.tick() == "carry"
-    assert m._remodel  # the table is modelled again before the next pick
+    assert m._pushed == () and not m._remodel  # a clean pick: the model holds for the next
+
+
+def _picked_with(outcome: str, pushed=()):
+    """The bench's first pick played to `outcome`, with its pads said to push `pushed` aside."""
+    bench = PackedBench()
+    bench.tick()
+    bench.m._pushed = tuple(pushed)
+    bench.planner_says("arrived")
+    bench.tick()
+    bench.tick()
+    bench.arm_says(outcome, outcome)
+    bench.tick()
+    return bench.m
+
+
+def test_the_table_is_modelled_again_after_a_pick_that_pushed_neighbours_aside_or_missed():
+    assert _picked_with("held", pushed=(0, 4))._remodel
+    assert _picked_with("missed")._remodel
+    assert not _picked_with("held")._remodel
 
 
 def test_a_plan_the_controller_refuses_is_not_tried_again_and_with_no_free_grasp_left_each_object_says_why():

@@ -8,7 +8,8 @@ calls in here where the source is the packed table):
 - model_table: a Look from each, keeping each point's colour and where the camera stood, and
   the points segmented into objects with their full poses (perception.segmentation: touching
   objects fall apart by colour and geometry; boxes upright, lying or tilted). Modelled again
-  after every pick (the neighbours may have moved; a missed grasp may have pushed them):
+  after a pick that may have moved the neighbours (its pads pushed some aside, or the grasp
+  missed; `after_pick`):
   `match_objects` keeps each object's index, an object not seen again is given up, a new one
   added;
 - fetch: the pick order of the objects on the table (manipulation.grasps: the most accessible
@@ -251,10 +252,16 @@ def start_pick(m, t, r, tools, mission) -> None:
 
 
 def after_pick(m, outcome) -> None:
-    """A pick of the packed table is over: model the table again before the next, unless no
-    arm motion was made (the controller refused the plan: that option is marked failed)."""
+    """A pick of the packed table is over: model the table again before the next where the
+    pick may have moved the neighbours: its pads pushed some aside, or the grasp missed (the
+    fingers closed on nothing, or the object slipped back out). After a clean pick the last
+    model holds: its plan kept the arm and the open fingers 3 mm clear of every neighbour
+    (house_2022's table 2: the models made after the clean picks of the short lying box and
+    of a cylinder put every object left within 1 mm of where the model before had it; after
+    the tilted box's pick, which pushes the cylinders aside, they had moved 19-21 mm). A plan
+    the controller refused (state "failed": no arm motion) marks that option failed."""
     if outcome.state == "failed":
         m._failed_options.setdefault(m._object, []).append(m._option)
         m._remodel = False
     else:
-        m._remodel = True
+        m._remodel = outcome.state != "held" or bool(m._pushed)
