@@ -170,3 +170,36 @@ def test_a_look_keeps_each_points_colour_and_where_the_camera_stood():
     assert np.allclose(look.points_W, [[1.0, 0.0, 0.2], [1.0, 0.3, 0.2]])
     assert np.allclose(look.colors, [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])  # on the axis: the pixel right of it
     assert np.allclose(look.views_W, [[0.0, 0.0, 0.2]] * 2)
+
+
+def test_an_upright_cylinder_rides_on_the_platform_while_another_object_has_an_option_the_last_goes_in_hand():
+    bench = PackedBench()
+    m = bench.m
+    for name in ("purpleRectangle", "whiteRectangle"):  # placed already
+        m.objects[bench.names.index(name)] = None
+    m._packed_present = {i for i, o in enumerate(m.objects) if o is not None}
+    bench.tick()
+    first = m._object
+    assert bench.names[first] in ("yellowCylinder", "purpleCylinder")
+    bench.planner_says("arrived")
+    bench.tick()
+    bench.tick()
+    bench.arm_says("held", "held at 47 mm")
+    assert bench.tick() == "stage"
+    goal = bench.mission.goal
+    bench.tick()
+    request = bench.mission.grasp_request
+    assert request.kind == "stage" and request.slot == 0
+    assert bench.mission.goal == goal  # no drive on: the next choice is the packed table's own
+    bench.arm_says("staged", "staged")
+    assert bench.tick() == "fetch"
+    assert m.staged == {0: first}
+    bench.tick()
+    second = m._object
+    assert bench.names[second] in ("yellowCylinder", "purpleCylinder") and second != first
+    bench.planner_says("arrived")
+    bench.tick()
+    bench.tick()
+    bench.arm_says("held", "held at 47 mm")
+    # The long lying box has no option the base can stand for: the second cylinder goes in hand.
+    assert bench.tick() == "carry"

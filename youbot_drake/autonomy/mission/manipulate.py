@@ -499,15 +499,20 @@ class Manipulation:
     def _free_slot(self, tools):
         """The slot the object in hand goes into, or None to carry it now: the platform is in
         use, a slot is free, the object fits one, and another object is left to fetch (within
-        max_objects). The packed table's objects go in hand: a lying or tilted box held across
-        its faces is not what the pockets and the unstage's grasp were made and tested for."""
+        max_objects). Of the packed table's objects only those `packed.stageable` (upright,
+        taken with the side grasp on their centre), while another has a grasp option left
+        (`packed.pickable_left`)."""
         s = tools.settings
         obj = self.objects[self._object]
-        if (not s.use_platform or self.source == self.packed
-                or obj.height_m > ym.PLATFORM_MAX_OBJECT_HEIGHT_M + 0.01):
+        if not s.use_platform or obj.height_m > ym.PLATFORM_MAX_OBJECT_HEIGHT_M + 0.01:
+            return None
+        if self.source == self.packed and not packed.stageable(self):
             return None
         free = [k for k in range(len(ym.PLATFORM_SLOTS_B)) if k not in self.staged and k not in self.left_on_platform]
-        others = [i for i in self._left(s) if i != self._object]
+        if self.source == self.packed:
+            others = packed.pickable_left(self, tools, self._object)
+        else:
+            others = [i for i in self._left(s) if i != self._object]
         room = s.max_objects is None or self.placed + len(self.staged) + 1 < s.max_objects
         return free[0] if free and others and room else None
 
@@ -525,8 +530,9 @@ class Manipulation:
             self._slot = self._free_slot(tools)
             self._step = self._platform_request("stage", mission, self._object)
             # The base drives on to the next object meanwhile: the stage's motions stay over
-            # the chassis, and the base leaving the table only gives the arm more room.
-            choice = self._choose_object(t, r, tools, besides=self._object)
+            # the chassis, and the base leaving the table only gives the arm more room. From
+            # the packed table it waits: the next choice there is packed.fetch's.
+            choice = None if self.source == self.packed else self._choose_object(t, r, tools, besides=self._object)
             if choice is not None:
                 self._then_object, (base, staging) = choice
                 self._then_undock_xy = self._undock_xy  # the way out of the pick's pose, if the stage fails

@@ -23,7 +23,9 @@ calls in here where the source is the packed table):
   with the other objects' boxes as obstacles (but those pushed aside) and the object's own box. A plan the controller
   refuses (state "failed": no arm motion was made) marks that option failed and the next is
   tried without modelling again.
-Carrying and placing are the easy table's (the place spots are planned for any object).
+Carrying and placing are the easy table's (the place spots are planned for any object). An
+object that stands upright and was taken as the easy table's are (`stageable`) rides on the
+platform while another object left has an option (`pickable_left`); the rest go in hand.
 
 Only the side grasp by default (`ManipulationSettings.packed_grasp_kinds`): the place plan's
 base poses stand at the side grasp's reach, and an object held with the top grasp keeps that
@@ -50,6 +52,16 @@ from youbot_drake.autonomy.perception.tables import TABLE_DIAMETER_M, TABLE_HEIG
 # views' error), and no higher than this above its top (m; the tallest object is 0.14 m).
 MODEL_RADIUS_M = TABLE_DIAMETER_M / 2 + 0.03
 MODEL_MAX_HEIGHT_M = 0.3
+
+
+# The objects that may ride on the platform: upright ones taken with the side grasp, as the
+# easy table's are (the pockets and the unstage's grasp were made and tested for those, not for
+# a lying or tilted box held across its faces), closed on their centre or at most this far
+# short of it (m): a cylinder taken 10 mm short (grasps.CYLINDER_STOP_SHORT_M) stands that far
+# out in its pocket, whose 0.086 m along the approach leave a 0.05 m cylinder 18 mm either way,
+# and the unstage closes on it 10 mm short again.
+STAGE_KINDS = ("cylinder", "upright_box")
+STAGE_OFF_CENTRE_M = 0.012
 
 
 def estimate_box(o) -> ObstacleBox:
@@ -233,6 +245,32 @@ def _choose(m, t, r, tools):
         m._note(t, f"object {describe(m, i)}: {why}: given up")
         m._give_up(i, why)
     return None
+
+
+def stageable(m) -> bool:
+    """Whether the object in hand (m._object, taken with m._option) may go on the platform."""
+    o, option = m.objects[m._object], m._option
+    return (option is not None and option.kind == "side" and o.kind in STAGE_KINDS
+            and float(np.hypot(*(np.asarray(option.target_W[:2]) - o.center_xyz[:2]))) <= STAGE_OFF_CENTRE_M)
+
+
+def pickable_left(m, tools, besides) -> list[int]:
+    """The objects left on the packed table (but `besides`, the one in hand) that the last model
+    gives a free or a pushing grasp option not yet refused (grasps.pick_order; the base poses'
+    clearance on the map is left to `_choose`)."""
+    s = tools.settings
+    left = set(m._left(s)) - {besides}
+    table = m.tables[m.source]
+    present = sorted(i for i in m._packed_present if m.objects[i] is not None and i != besides)
+    objects = [(estimate_box(m.objects[i]), m.objects[i].shape) for i in present]
+    order = grasps.pick_order(objects, table.center_xy, TABLE_HEIGHT_M, TABLE_DIAMETER_M / 2, s.packed_grasp_kinds)
+    out = []
+    for e in order:
+        i = present[e.index]
+        failed = m._failed_options.get(i, [])
+        if i in left and (any(o not in failed for o in e.free) or any(o not in failed for o, _ in e.pushing)):
+            out.append(i)
+    return out
 
 
 def start_pick(m, t, r, tools, mission) -> None:
