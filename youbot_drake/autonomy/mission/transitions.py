@@ -34,7 +34,7 @@ TRANSITIONS = (
     Transition("fetch", "nothing_left", "done"),
     Transition("fetch", "unload", "unstage"),
     # Both tables (mission/packed.py): the easy table done, the packed one is modelled next,
-    # and again after every pick from it.
+    # and again after a pick from it that may have moved the neighbours (packed.after_pick).
     Transition("fetch", "next_table", "model_table"),
     Transition("fetch", "remodel", "model_table"),
     Transition("pick", "grasped", "carry"),

@@ -25,8 +25,8 @@ The steps:
    the shape; a box is upright (its length within TILT_TOLERANCE_DEG of the vertical), lying
    (within it of the horizontal) or tilted; upright and lying ones are set flat.
 
-A table is modelled again after every pick (its neighbours may have moved): `match_objects`
-pairs the new model's objects with the old one's.
+A table is modelled again after a pick that may have moved the neighbours (mission/packed.py):
+`match_objects` pairs the new model's objects with the old one's.
 """
 
 import dataclasses as dc
