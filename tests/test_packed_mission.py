@@ -197,9 +197,11 @@ def test_an_upright_cylinder_rides_on_the_platform_while_another_object_has_an_o
     bench.tick()
     second = m._object
     assert bench.names[second] in ("yellowCylinder", "purpleCylinder") and second != first
+    assert first not in m._packed_present  # on the platform, not on the table
     bench.planner_says("arrived")
     bench.tick()
     bench.tick()
+    assert len(bench.mission.grasp_request.obstacles) == 1  # the long lying box; not the staged cylinder
     bench.arm_says("held", "held at 47 mm")
     # The long lying box has no option the base can stand for: the second cylinder goes in hand.
     assert bench.tick() == "carry"

@@ -297,9 +297,14 @@ def after_pick(m, outcome) -> None:
     (house_2022's table 2: the models made after the clean picks of the short lying box and
     of a cylinder put every object left within 1 mm of where the model before had it; after
     the tilted box's pick, which pushes the cylinders aside, they had moved 19-21 mm). A plan
-    the controller refused (state "failed": no arm motion) marks that option failed."""
+    the controller refused (state "failed": no arm motion) marks that option failed. A held
+    object leaves the table's model."""
     if outcome.state == "failed":
         m._failed_options.setdefault(m._object, []).append(m._option)
         m._remodel = False
     else:
         m._remodel = outcome.state != "held" or bool(m._pushed)
+    if outcome.state == "held":
+        # Off the table: no obstacle, no option, not looked for in the next model (an object
+        # staged on the platform is not on the table either).
+        m._packed_present.discard(m._object)
