@@ -223,3 +223,19 @@ def test_the_base_drives_on_to_the_next_spot_while_the_arm_unstages():
     scene.call("unstage")
     assert scene.call("unstage") == "emptied"
     assert scene.m._next_spot == 1 and scene.m._place is None and scene.m._then is None
+
+
+def test_with_the_packed_table_to_come_the_easy_tables_last_object_rides_on_the_platform_to_it():
+    scene = Scene([box(0.0)], tables="all")
+    m = scene.m
+    m.packed = 1
+    m.tables.append(types.SimpleNamespace(center_xy=np.array([2.0, 0.0])))
+    assert pick(scene, 0) == "to_platform"  # the last of the easy table: the packed one's come next
+    scene.call("stage")
+    scene.answer("staged")
+    assert scene.call("stage") == "staged"
+    assert m.staged == {0: 0}
+    m.packed = None  # without a packed table to go on to, the same object is carried in hand
+    scene.m.staged = {}
+    scene.m.objects = [box(0.0)]
+    assert pick(scene, 0) == "grasped"

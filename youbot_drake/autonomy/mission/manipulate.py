@@ -361,8 +361,8 @@ class Manipulation:
         if self._step is None:
             choice = self._choose_object(t, r, tools)
             if choice is None:
-                if self.staged:
-                    return "unload"
+                if self.staged:  # on to the packed table with them if it comes next (_free_slot)
+                    return "next_table" if packed.next_table(self, t, r, tools) else "unload"
                 if not self._arm_rested(r):
                     return None  # the arm's last motion first
                 return "next_table" if packed.next_table(self, t, r, tools) else "nothing_left"
@@ -499,8 +499,10 @@ class Manipulation:
     def _free_slot(self, tools):
         """The slot the object in hand goes into, or None to carry it now: the platform is in
         use, a slot is free, the object fits one, and another object is left to fetch (within
-        max_objects). Of the packed table's objects only those `packed.stageable` (upright,
-        taken with the side grasp on their centre), while another has a grasp option left
+        max_objects): on this table, or the packed table's when it comes next (the easy
+        table's last objects ride there on the platform, and on with the first of its own).
+        Of the packed table's objects only those `packed.stageable` (upright, taken with the
+        side grasp on their centre), while another has a grasp option left
         (`packed.pickable_left`)."""
         s = tools.settings
         obj = self.objects[self._object]
@@ -512,7 +514,7 @@ class Manipulation:
         if self.source == self.packed:
             others = packed.pickable_left(self, tools, self._object)
         else:
-            others = [i for i in self._left(s) if i != self._object]
+            others = [i for i in self._left(s) if i != self._object] or ([self.packed] if packed.comes_next(self, s) else [])
         room = s.max_objects is None or self.placed + len(self.staged) + 1 < s.max_objects
         return free[0] if free and others and room else None
 

@@ -84,11 +84,17 @@ def describe(m, i: int) -> str:
     return f"{i} ({o.kind or o.shape})"
 
 
+def comes_next(m, s) -> bool:
+    """Whether the packed table is still to come after the current source (both tables asked
+    for, one found and not yet the source)."""
+    return s.tables == "all" and m.packed is not None and m.source != m.packed
+
+
 def next_table(m, t, r, tools) -> bool:
-    """Whether the packed table comes next (both tables asked for, one found and not yet the
-    source); if so it becomes the source, with its view poses planned."""
+    """Whether the packed table comes next (`comes_next`); if so it becomes the source, with
+    its view poses planned."""
     s = tools.settings
-    if s.tables != "all" or m.packed is None or m.source == m.packed:
+    if not comes_next(m, s):
         return False
     table = m.tables[m.packed]
     views = model_view_poses(r.grid, r.pose, table.center_xy, s.view_distance_m, s.model_views, here=True)
