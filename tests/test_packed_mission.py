@@ -10,6 +10,7 @@ from pydrake.math import RollPitchYaw
 
 from youbot_drake.autonomy.mission.base_poses import model_view_poses
 from youbot_drake.autonomy.mission.manipulate import ManipulationSettings
+from youbot_drake.autonomy.mission.state_machine import Readings
 from youbot_drake.autonomy.mission.transitions import next_phase
 from youbot_drake.autonomy.perception.objects import ObjectEstimate
 from youbot_drake.station.scenario import load_scenario
@@ -205,3 +206,26 @@ def test_an_upright_cylinder_rides_on_the_platform_while_another_object_has_an_o
     bench.arm_says("held", "held at 47 mm")
     # The long lying box has no option the base can stand for: the second cylinder goes in hand.
     assert bench.tick() == "carry"
+
+
+def test_objects_blocked_on_a_model_made_before_the_last_picks_are_modelled_again_before_they_are_given_up():
+    import dataclasses as dc
+
+    from youbot_drake.autonomy.mission import packed
+
+    bench = PackedBench()
+    m = bench.m
+    white = m.objects[bench.names.index("whiteRectangle")]
+    m.objects[bench.names.index("purpleRectangle")] = None  # placed
+    # The tilted box seen twice, 19 mm apart (house_2022, beacons, seed 0): every object is blocked.
+    m.objects.append(dc.replace(white, center_xyz=white.center_xyz + [0.008, -0.018, 0.0]))
+    m._packed_present = {i for i, o in enumerate(m.objects) if o is not None}
+    r = Readings(bench.pose, np.zeros(9), bench.grid, bench.planner, grasp=bench.arm)
+    m._stale = True
+    assert packed._choose(m, 0.0, r, bench.tools) == "remodel"
+    assert not m.given_up
+    assert bench.tick() == "fetch" and m._remodel
+    assert bench.tick() == "model_table"
+    m._stale = False  # the model made again holds the same: now they are given up, each with its reason
+    assert packed._choose(m, 0.0, r, bench.tools) is None
+    assert any("blocked by" in why for why in m.given_up.values())

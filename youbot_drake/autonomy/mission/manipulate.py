@@ -173,6 +173,7 @@ class Manipulation:
         self._pushed = ()         # the neighbours its pads push aside (indices)
         self._failed_options = {}  # object index -> options the grasp controller refused
         self._remodel = False     # model it again before the next pick
+        self._stale = False       # picks were made since the last model
 
     # -- helpers --------------------------------------------------------------------------
 

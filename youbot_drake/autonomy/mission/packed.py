@@ -139,6 +139,7 @@ def _build_model(m, t):
         points, colors, views = m._packed_points
         current = segment_objects(points, colors, TABLE_HEIGHT_M, views_W=views)
     m._packed_points = None
+    m._stale = False
     m.packed_models += 1
     if m.packed_models == 1:
         m._packed_present = set(range(len(m.objects), len(m.objects) + len(current)))
@@ -184,6 +185,9 @@ def fetch(m, t, r, tools, mission):
                 return "remodel"
             m._note(t, "packed table: no view point reachable to model it again: going on with the last model")
         choice = _choose(m, t, r, tools)
+        if choice == "remodel":
+            m._remodel = True
+            return None
         if choice is None:
             if m.staged:
                 return "unload"
@@ -206,7 +210,8 @@ def _choose(m, t, r, tools):
     """(index, GraspOption, indices of the neighbours its pads push aside, (base, staging)) of
     the next object to pick, or None (the objects left given up, each with its reason). A free
     option first; where no object left has one, an option whose pads push upright cylinders
-    aside (grasps.pushed_aside)."""
+    aside (grasps.pushed_aside). "remodel" instead of giving up objects blocked by their
+    neighbours when picks were made since the last model (`m._stale`)."""
     s = tools.settings
     if m._nothing_more(t, s):
         return None
@@ -239,6 +244,11 @@ def _choose(m, t, r, tools):
                            f"{', '.join(describe(m, j) for j in pushed)} aside")
                 return i, option, pushed, docked
             unplaceable[i] = unplaceable.get(i, 0) + 1
+    if m._stale and any(e.blocking and i not in unplaceable and not m._failed_options.get(i) for i, e in candidates):
+        # Blocked by neighbours as a model made before the last picks has them: one may have
+        # moved since, or be a part of another seen twice; model the table again first.
+        m._note(t, "packed table: no object left has a grasp on the last model: modelling it again before giving up")
+        return "remodel"
     for i, e in candidates:
         if i in unplaceable:
             why = f"no clear base pose for any of its {unplaceable[i]} free grasps"
@@ -310,6 +320,7 @@ def after_pick(m, outcome) -> None:
         m._remodel = False
     else:
         m._remodel = outcome.state != "held" or bool(m._pushed)
+        m._stale = True
     if outcome.state == "held":
         # Off the table: no obstacle, no option, not looked for in the next model (an object
         # staged on the platform is not on the table either).
