@@ -229,3 +229,17 @@ def test_objects_blocked_on_a_model_made_before_the_last_picks_are_modelled_agai
     m._stale = False  # the model made again holds the same: now they are given up, each with its reason
     assert packed._choose(m, 0.0, r, bench.tools) is None
     assert any("blocked by" in why for why in m.given_up.values())
+
+
+def test_free_options_with_no_clear_base_pose_on_a_stale_model_are_modelled_again_before_they_are_given_up(monkeypatch):
+    from youbot_drake.autonomy.mission import packed
+
+    bench = PackedBench()
+    m = bench.m
+    monkeypatch.setattr(packed, "docked_for", lambda *args, **kwargs: None)  # nowhere clear to stand
+    r = Readings(bench.pose, np.zeros(9), bench.grid, bench.planner, grasp=bench.arm)
+    m._stale = True
+    assert packed._choose(m, 0.0, r, bench.tools) == "remodel"
+    m._stale = False
+    assert packed._choose(m, 0.0, r, bench.tools) is None
+    assert "no clear base pose" in m.given_up[bench.names.index("purpleRectangle")]

@@ -211,7 +211,8 @@ def _choose(m, t, r, tools):
     the next object to pick, or None (the objects left given up, each with its reason). A free
     option first; where no object left has one, an option whose pads push upright cylinders
     aside (grasps.pushed_aside). "remodel" instead of giving up objects blocked by their
-    neighbours when picks were made since the last model (`m._stale`)."""
+    neighbours or with no clear base pose for their free options when picks were made since
+    the last model (`m._stale`)."""
     s = tools.settings
     if m._nothing_more(t, s):
         return None
@@ -244,9 +245,10 @@ def _choose(m, t, r, tools):
                            f"{', '.join(describe(m, j) for j in pushed)} aside")
                 return i, option, pushed, docked
             unplaceable[i] = unplaceable.get(i, 0) + 1
-    if m._stale and any(e.blocking and i not in unplaceable and not m._failed_options.get(i) for i, e in candidates):
-        # Blocked by neighbours as a model made before the last picks has them: one may have
-        # moved since, or be a part of another seen twice; model the table again first.
+    if m._stale and any(i in unplaceable or (e.blocking and not m._failed_options.get(i)) for i, e in candidates):
+        # Blocked by neighbours, or free only where the base cannot stand, as a model made
+        # before the last picks has them: a neighbour may have moved since, or be a part of
+        # another seen twice, and a few mm decide which options are free; model it again first.
         m._note(t, "packed table: no object left has a grasp on the last model: modelling it again before giving up")
         return "remodel"
     for i, e in candidates:
