@@ -10,6 +10,7 @@ from pydrake.math import RollPitchYaw
 
 from youbot_drake.autonomy.mission.base_poses import model_view_poses
 from youbot_drake.autonomy.mission.manipulate import ManipulationSettings
+from youbot_drake.autonomy.mission.state_machine import Readings
 from youbot_drake.autonomy.mission.transitions import next_phase
 from youbot_drake.autonomy.perception.objects import ObjectEstimate
 from youbot_drake.station.scenario import load_scenario
@@ -70,7 +71,26 @@ def test_the_free_lying_box_is_picked_first_with_its_four_neighbours_as_obstacle
     assert math.isclose(request.object_width_m, m._option.width_m)
     bench.arm_says("held", "held at 49 mm")
     assert bench.tick() == "carry"
-    assert m._remodel  # the table is modelled again before the next pick
+    assert m._pushed == () and not m._remodel  # a clean pick: the model holds for the next
+
+
+def _picked_with(outcome: str, pushed=()):
+    """The bench's first pick played to `outcome`, with its pads said to push `pushed` aside."""
+    bench = PackedBench()
+    bench.tick()
+    bench.m._pushed = tuple(pushed)
+    bench.planner_says("arrived")
+    bench.tick()
+    bench.tick()
+    bench.arm_says(outcome, outcome)
+    bench.tick()
+    return bench.m
+
+
+def test_the_table_is_modelled_again_after_a_pick_that_pushed_neighbours_aside_or_missed():
+    assert _picked_with("held", pushed=(0, 4))._remodel
+    assert _picked_with("missed")._remodel
+    assert not _picked_with("held")._remodel
 
 
 def test_a_plan_the_controller_refuses_is_not_tried_again_and_with_no_free_grasp_left_each_object_says_why():
@@ -151,3 +171,75 @@ def test_a_look_keeps_each_points_colour_and_where_the_camera_stood():
     assert np.allclose(look.points_W, [[1.0, 0.0, 0.2], [1.0, 0.3, 0.2]])
     assert np.allclose(look.colors, [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])  # on the axis: the pixel right of it
     assert np.allclose(look.views_W, [[0.0, 0.0, 0.2]] * 2)
+
+
+def test_an_upright_cylinder_rides_on_the_platform_while_another_object_has_an_option_the_last_goes_in_hand():
+    bench = PackedBench()
+    m = bench.m
+    for name in ("purpleRectangle", "whiteRectangle"):  # placed already
+        m.objects[bench.names.index(name)] = None
+    m._packed_present = {i for i, o in enumerate(m.objects) if o is not None}
+    bench.tick()
+    first = m._object
+    assert bench.names[first] in ("yellowCylinder", "purpleCylinder")
+    bench.planner_says("arrived")
+    bench.tick()
+    bench.tick()
+    bench.arm_says("held", "held at 47 mm")
+    assert bench.tick() == "stage"
+    goal = bench.mission.goal
+    bench.tick()
+    request = bench.mission.grasp_request
+    assert request.kind == "stage" and request.slot == 0
+    assert bench.mission.goal == goal  # no drive on: the next choice is the packed table's own
+    bench.arm_says("staged", "staged")
+    assert bench.tick() == "fetch"
+    assert m.staged == {0: first}
+    bench.tick()
+    second = m._object
+    assert bench.names[second] in ("yellowCylinder", "purpleCylinder") and second != first
+    assert first not in m._packed_present  # on the platform, not on the table
+    bench.planner_says("arrived")
+    bench.tick()
+    bench.tick()
+    assert len(bench.mission.grasp_request.obstacles) == 1  # the long lying box; not the staged cylinder
+    bench.arm_says("held", "held at 47 mm")
+    # The long lying box has no option the base can stand for: the second cylinder goes in hand.
+    assert bench.tick() == "carry"
+
+
+def test_objects_blocked_on_a_model_made_before_the_last_picks_are_modelled_again_before_they_are_given_up():
+    import dataclasses as dc
+
+    from youbot_drake.autonomy.mission import packed
+
+    bench = PackedBench()
+    m = bench.m
+    white = m.objects[bench.names.index("whiteRectangle")]
+    m.objects[bench.names.index("purpleRectangle")] = None  # placed
+    # The tilted box seen twice, 19 mm apart (house_2022, beacons, seed 0): every object is blocked.
+    m.objects.append(dc.replace(white, center_xyz=white.center_xyz + [0.008, -0.018, 0.0]))
+    m._packed_present = {i for i, o in enumerate(m.objects) if o is not None}
+    r = Readings(bench.pose, np.zeros(9), bench.grid, bench.planner, grasp=bench.arm)
+    m._stale = True
+    assert packed._choose(m, 0.0, r, bench.tools) == "remodel"
+    assert not m.given_up
+    assert bench.tick() == "fetch" and m._remodel
+    assert bench.tick() == "model_table"
+    m._stale = False  # the model made again holds the same: now they are given up, each with its reason
+    assert packed._choose(m, 0.0, r, bench.tools) is None
+    assert any("blocked by" in why for why in m.given_up.values())
+
+
+def test_free_options_with_no_clear_base_pose_on_a_stale_model_are_modelled_again_before_they_are_given_up(monkeypatch):
+    from youbot_drake.autonomy.mission import packed
+
+    bench = PackedBench()
+    m = bench.m
+    monkeypatch.setattr(packed, "docked_for", lambda *args, **kwargs: None)  # nowhere clear to stand
+    r = Readings(bench.pose, np.zeros(9), bench.grid, bench.planner, grasp=bench.arm)
+    m._stale = True
+    assert packed._choose(m, 0.0, r, bench.tools) == "remodel"
+    m._stale = False
+    assert packed._choose(m, 0.0, r, bench.tools) is None
+    assert "no clear base pose" in m.given_up[bench.names.index("purpleRectangle")]

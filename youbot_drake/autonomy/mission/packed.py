@@ -8,7 +8,8 @@ calls in here where the source is the packed table):
 - model_table: a Look from each, keeping each point's colour and where the camera stood, and
   the points segmented into objects with their full poses (perception.segmentation: touching
   objects fall apart by colour and geometry; boxes upright, lying or tilted). Modelled again
-  after every pick (the neighbours may have moved; a missed grasp may have pushed them):
+  after a pick that may have moved the neighbours (its pads pushed some aside, or the grasp
+  missed; `after_pick`):
   `match_objects` keeps each object's index, an object not seen again is given up, a new one
   added;
 - fetch: the pick order of the objects on the table (manipulation.grasps: the most accessible
@@ -22,7 +23,9 @@ calls in here where the source is the packed table):
   with the other objects' boxes as obstacles (but those pushed aside) and the object's own box. A plan the controller
   refuses (state "failed": no arm motion was made) marks that option failed and the next is
   tried without modelling again.
-Carrying and placing are the easy table's (the place spots are planned for any object).
+Carrying and placing are the easy table's (the place spots are planned for any object). An
+object that stands upright and was taken as the easy table's are (`stageable`) rides on the
+platform while another object left has an option (`pickable_left`); the rest go in hand.
 
 Only the side grasp by default (`ManipulationSettings.packed_grasp_kinds`): the place plan's
 base poses stand at the side grasp's reach, and an object held with the top grasp keeps that
@@ -51,6 +54,16 @@ MODEL_RADIUS_M = TABLE_DIAMETER_M / 2 + 0.03
 MODEL_MAX_HEIGHT_M = 0.3
 
 
+# The objects that may ride on the platform: upright ones taken with the side grasp, as the
+# easy table's are (the pockets and the unstage's grasp were made and tested for those, not for
+# a lying or tilted box held across its faces), closed on their centre or at most this far
+# short of it (m): a cylinder taken 10 mm short (grasps.CYLINDER_STOP_SHORT_M) stands that far
+# out in its pocket, whose 0.086 m along the approach leave a 0.05 m cylinder 18 mm either way,
+# and the unstage closes on it 10 mm short again.
+STAGE_KINDS = ("cylinder", "upright_box")
+STAGE_OFF_CENTRE_M = 0.012
+
+
 def estimate_box(o) -> ObstacleBox:
     """An ObjectEstimate's box (world): its fitted sizes and rotation when it has them, else its
     footprint along its yaw and its height."""
@@ -71,11 +84,17 @@ def describe(m, i: int) -> str:
     return f"{i} ({o.kind or o.shape})"
 
 
+def comes_next(m, s) -> bool:
+    """Whether the packed table is still to come after the current source (both tables asked
+    for, one found and not yet the source)."""
+    return s.tables == "all" and m.packed is not None and m.source != m.packed
+
+
 def next_table(m, t, r, tools) -> bool:
-    """Whether the packed table comes next (both tables asked for, one found and not yet the
-    source); if so it becomes the source, with its view poses planned."""
+    """Whether the packed table comes next (`comes_next`); if so it becomes the source, with
+    its view poses planned."""
     s = tools.settings
-    if s.tables != "all" or m.packed is None or m.source == m.packed:
+    if not comes_next(m, s):
         return False
     table = m.tables[m.packed]
     views = model_view_poses(r.grid, r.pose, table.center_xy, s.view_distance_m, s.model_views, here=True)
@@ -120,6 +139,7 @@ def _build_model(m, t):
         points, colors, views = m._packed_points
         current = segment_objects(points, colors, TABLE_HEIGHT_M, views_W=views)
     m._packed_points = None
+    m._stale = False
     m.packed_models += 1
     if m.packed_models == 1:
         m._packed_present = set(range(len(m.objects), len(m.objects) + len(current)))
@@ -165,6 +185,9 @@ def fetch(m, t, r, tools, mission):
                 return "remodel"
             m._note(t, "packed table: no view point reachable to model it again: going on with the last model")
         choice = _choose(m, t, r, tools)
+        if choice == "remodel":
+            m._remodel = True
+            return None
         if choice is None:
             if m.staged:
                 return "unload"
@@ -187,7 +210,9 @@ def _choose(m, t, r, tools):
     """(index, GraspOption, indices of the neighbours its pads push aside, (base, staging)) of
     the next object to pick, or None (the objects left given up, each with its reason). A free
     option first; where no object left has one, an option whose pads push upright cylinders
-    aside (grasps.pushed_aside)."""
+    aside (grasps.pushed_aside). "remodel" instead of giving up objects blocked by their
+    neighbours or with no clear base pose for their free options when picks were made since
+    the last model (`m._stale`)."""
     s = tools.settings
     if m._nothing_more(t, s):
         return None
@@ -220,6 +245,12 @@ def _choose(m, t, r, tools):
                            f"{', '.join(describe(m, j) for j in pushed)} aside")
                 return i, option, pushed, docked
             unplaceable[i] = unplaceable.get(i, 0) + 1
+    if m._stale and any(i in unplaceable or (e.blocking and not m._failed_options.get(i)) for i, e in candidates):
+        # Blocked by neighbours, or free only where the base cannot stand, as a model made
+        # before the last picks has them: a neighbour may have moved since, or be a part of
+        # another seen twice, and a few mm decide which options are free; model it again first.
+        m._note(t, "packed table: no object left has a grasp on the last model: modelling it again before giving up")
+        return "remodel"
     for i, e in candidates:
         if i in unplaceable:
             why = f"no clear base pose for any of its {unplaceable[i]} free grasps"
@@ -232,6 +263,32 @@ def _choose(m, t, r, tools):
         m._note(t, f"object {describe(m, i)}: {why}: given up")
         m._give_up(i, why)
     return None
+
+
+def stageable(m) -> bool:
+    """Whether the object in hand (m._object, taken with m._option) may go on the platform."""
+    o, option = m.objects[m._object], m._option
+    return (option is not None and option.kind == "side" and o.kind in STAGE_KINDS
+            and float(np.hypot(*(np.asarray(option.target_W[:2]) - o.center_xyz[:2]))) <= STAGE_OFF_CENTRE_M)
+
+
+def pickable_left(m, tools, besides) -> list[int]:
+    """The objects left on the packed table (but `besides`, the one in hand) that the last model
+    gives a free or a pushing grasp option not yet refused (grasps.pick_order; the base poses'
+    clearance on the map is left to `_choose`)."""
+    s = tools.settings
+    left = set(m._left(s)) - {besides}
+    table = m.tables[m.source]
+    present = sorted(i for i in m._packed_present if m.objects[i] is not None and i != besides)
+    objects = [(estimate_box(m.objects[i]), m.objects[i].shape) for i in present]
+    order = grasps.pick_order(objects, table.center_xy, TABLE_HEIGHT_M, TABLE_DIAMETER_M / 2, s.packed_grasp_kinds)
+    out = []
+    for e in order:
+        i = present[e.index]
+        failed = m._failed_options.get(i, [])
+        if i in left and (any(o not in failed for o in e.free) or any(o not in failed for o, _ in e.pushing)):
+            out.append(i)
+    return out
 
 
 def start_pick(m, t, r, tools, mission) -> None:
@@ -251,10 +308,22 @@ def start_pick(m, t, r, tools, mission) -> None:
 
 
 def after_pick(m, outcome) -> None:
-    """A pick of the packed table is over: model the table again before the next, unless no
-    arm motion was made (the controller refused the plan: that option is marked failed)."""
+    """A pick of the packed table is over: model the table again before the next where the
+    pick may have moved the neighbours: its pads pushed some aside, or the grasp missed (the
+    fingers closed on nothing, or the object slipped back out). After a clean pick the last
+    model holds: its plan kept the arm and the open fingers 3 mm clear of every neighbour
+    (house_2022's table 2: the models made after the clean picks of the short lying box and
+    of a cylinder put every object left within 1 mm of where the model before had it; after
+    the tilted box's pick, which pushes the cylinders aside, they had moved 19-21 mm). A plan
+    the controller refused (state "failed": no arm motion) marks that option failed. A held
+    object leaves the table's model."""
     if outcome.state == "failed":
         m._failed_options.setdefault(m._object, []).append(m._option)
         m._remodel = False
     else:
-        m._remodel = True
+        m._remodel = outcome.state != "held" or bool(m._pushed)
+        m._stale = True
+    if outcome.state == "held":
+        # Off the table: no obstacle, no option, not looked for in the next model (an object
+        # staged on the platform is not on the table either).
+        m._packed_present.discard(m._object)
