@@ -25,9 +25,9 @@ TARGETS = [  # (metric, test, target): the manipulation issues' (#12: the easy t
     ("objects_knocked_over", lambda v: v == 0, "0"),
     ("sim_time_s", lambda v: v <= 450, "<= 450"), ("realtime_factor", lambda v: v >= 3, ">= 3"),
 ]
-TARGETS_ALL = [  # the packed table's issue (13): both tables
+TARGETS_ALL = [  # the packed table's issue (13): both tables, with the back platform
     ("objects_placed", lambda v: v == 10, "10 of 10"), ("objects_dropped", lambda v: v == 0, "0"),
-    ("sim_time_s", lambda v: v <= 1000, "<= 1000"),
+    ("objects_knocked_over", lambda v: v == 0, "0"), ("sim_time_s", lambda v: v <= 800, "<= 800"),
 ]
 # Compared with --baseline: the speed, and what must not change.
 BASELINE_COLUMNS = ["realtime_factor", "wall_time_s", "sim_time_s", "objects_placed", "objects_dropped",

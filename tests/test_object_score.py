@@ -68,6 +68,19 @@ def test_placed_in_any_orientation_upright_only_standing_dropped_and_knocked_ove
         plant.SetFreeBodyPose(context, plant.GetBodyByName(name), start[name])
 
 
+@pytest.mark.parametrize("roll_deg, knocked", [(0, False), (90, False), (-90, True), (180, True)])
+def test_the_leaning_box_set_on_a_face_it_leaned_between_is_not_knocked_over(house, scene, roll_deg, knocked):
+    plant, context, start = scene
+    white = plant.GetBodyByName("whiteRectangle")  # 0.05 x 0.05 x 0.08, leaning 45 deg about x
+    X = pose([TARGET[0], TARGET[1], 0.0], (roll_deg, 0, 0))  # its bottom face down on the top
+    X.set_translation([TARGET[0], TARGET[1], TOP - lowest_point_z(by_name(house, "whiteRectangle"), X)])
+    plant.SetFreeBodyPose(context, white, X)
+    out = object_outcomes(plant, context, house, start)
+    assert out["whiteRectangle"]["where"] == "target"
+    assert manipulation_score(out, house, ("easy", "hard"))["objects_knocked_over"] == int(knocked)
+    plant.SetFreeBodyPose(context, white, start["whiteRectangle"])
+
+
 def test_the_mission_record_names_each_object_and_every_failed_grasp(house, scene):
     plant, context, start = scene
     out = object_outcomes(plant, context, house, start)

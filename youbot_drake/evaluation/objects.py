@@ -6,9 +6,10 @@ within RESTING_M of the top (so an object held above a table does not count); it
 when it rests on the target table, in any orientation, and upright when, placed, it stands on
 its base (its own z axis within 15 deg of vertical: a box put down lying is placed, not
 upright). It is dropped when its centre is below every table top (on the floor); knocked over
-when it is tilted more than 45 deg from how it started: the side facing up has changed (the
+when it is tilted more than 60 deg from how it started: the side facing up has changed (the
 world's up seen in the object's frame has turned by that much; a lying box put down lying, its
-length turned about the vertical, is not knocked over).
+length turned about the vertical, is not knocked over, nor a box leaning 45 deg that ends on
+either face it leaned between).
 """
 
 import math
@@ -16,7 +17,10 @@ import math
 import numpy as np
 
 UPRIGHT_RAD = math.radians(15.0)
-KNOCKED_OVER_RAD = math.radians(45.0)
+# An object knocked from standing or lying turns 90 deg. A box leaning 45 deg (table 2's
+# tilted box) turns exactly 45 deg when it settles on either face it leans between, whether
+# put down so or pushed: a 45 deg threshold left that to the last bit of a float.
+KNOCKED_OVER_RAD = math.radians(60.0)
 # An object's lowest point within this of a table top (m) rests on it: the contact's
 # penetration is well under a millimetre, a held object's gap to the top 5 mm or more.
 RESTING_M = 0.004
