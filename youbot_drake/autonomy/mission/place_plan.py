@@ -35,6 +35,7 @@ import numpy as np
 
 from youbot_drake.autonomy.manipulation import base_placement
 from youbot_drake.autonomy.mission.base_poses import Surroundings, docking
+from youbot_drake.autonomy.values import read_only
 from youbot_drake.planar import wrap_angle
 
 
@@ -68,12 +69,21 @@ class PlaceSettings:
 
 class PlaceSpot(NamedTuple):
     """One spot of the plan: where the object's centre goes (world xy, m), the gripper's
-    approach (world yaw, rad), the docked base pose (x m, y m, yaw rad) and its staging point."""
+    approach (world yaw, rad), the docked base pose (x m, y m, yaw rad) and its staging point.
+    Its arrays are read-only (`place_spot`): the copies of the mission's state share it."""
 
     spot_xy: np.ndarray
     approach_yaw_rad: float
     base: np.ndarray
     staging_xy: np.ndarray
+
+    def __deepcopy__(self, memo):
+        return self
+
+
+def place_spot(spot_xy, approach_yaw_rad: float, base, staging_xy) -> PlaceSpot:
+    """A PlaceSpot, its arrays read-only copies."""
+    return PlaceSpot(read_only(spot_xy), float(approach_yaw_rad), read_only(base), read_only(staging_xy))
 
 
 def footprint(spot_xy, approach_yaw_rad: float, s: PlaceSettings = PlaceSettings()) -> np.ndarray:
@@ -170,7 +180,7 @@ def _spread(grid, passable, table_xy, count, staging_m, min_clearance_m, surroun
                                                         surroundings)
             if staging is None:
                 break
-            plan.append(PlaceSpot(np.asarray(spot, dtype=float), yaw, base, staging))
+            plan.append(place_spot(spot, yaw, base, staging))
         if len(plan) == count:
             return plan
     return None
@@ -239,7 +249,7 @@ def _packed(grid, passable, table_xy, count, staging_m, min_clearance_m, surroun
                 for option_index, (yaw, base) in enumerate(c.options(i, k)):
                     if len(plan) == count:
                         break
-                    candidate = PlaceSpot(c.spot(i, k), yaw, base, None)
+                    candidate = place_spot(c.spot(i, k), yaw, base, None)
                     if any(touching(candidate, p, s, extra) for p in plan):
                         continue
                     if place_order(plan + [candidate], table_xy, s) is None:
@@ -247,7 +257,7 @@ def _packed(grid, passable, table_xy, count, staging_m, min_clearance_m, surroun
                     staging = staging_of((i, k, option_index), base)
                     if staging is None:
                         continue
-                    plan.append(candidate._replace(staging_xy=staging))
+                    plan.append(candidate._replace(staging_xy=read_only(staging)))
                     break
         if len(plan) >= count:
             break

@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from youbot_drake.autonomy.perception.registration import point_colors
+from youbot_drake.autonomy.values import Shared
 
 
 @dc.dataclass(frozen=True)
@@ -99,7 +100,7 @@ class Look:
 
 
 @dc.dataclass(frozen=True)
-class Drive:
+class Drive(Shared):
     """The base is on its way to the mission's pose goal `goal_id` (the planner drives it;
     the mission reads the planner's status)."""
 
@@ -107,7 +108,7 @@ class Drive:
 
 
 @dc.dataclass(frozen=True)
-class Grasp:
+class Grasp(Shared):
     """The arm is at the mission's grasp request `request_id` (the grasp controller moves it;
     the mission reads its status)."""
 

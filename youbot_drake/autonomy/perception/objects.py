@@ -29,6 +29,7 @@ from scipy.spatial import ConvexHull, QhullError, cKDTree
 from sklearn.cluster import DBSCAN
 
 from youbot_drake.autonomy.perception.tables import TABLE_HEIGHT_M
+from youbot_drake.autonomy.values import Shared, read_only
 from youbot_drake.planar import rotate
 
 # The course's objects: a box's base side and a cylinder's diameter, m.
@@ -44,7 +45,7 @@ LYING_MARGIN_M = 0.008
 
 
 @dc.dataclass(frozen=True, eq=False)  # holds an array: compared by identity
-class ObjectEstimate:
+class ObjectEstimate(Shared):
     """One object on a table, world frame, m and rad.
 
     center_xyz: the centre of its bounding volume (footprint rectangle x height); height_m: its
@@ -73,6 +74,10 @@ class ObjectEstimate:
     rotation: np.ndarray | None = None
     color_rgb: tuple[float, float, float] | None = None
     fit_rms_m: float | None = None
+
+    def __post_init__(self):  # a value: the copies of the mission's state share it
+        object.__setattr__(self, "center_xyz", read_only(self.center_xyz))
+        object.__setattr__(self, "rotation", read_only(self.rotation))
     size_m: tuple[float, float, float] | None = None
 
 

@@ -45,6 +45,8 @@ from scipy import ndimage
 from scipy.optimize import least_squares
 from skimage.measure import label, regionprops
 
+from youbot_drake.autonomy.values import Shared, read_only
+
 # The course's tables: round, this wide and this high (top face at this z, m).
 TABLE_DIAMETER_M = 0.8
 TABLE_HEIGHT_M = 0.185
@@ -58,7 +60,7 @@ class TableDetectionError(RuntimeError):
 
 
 @dc.dataclass(frozen=True, eq=False)  # holds an array: compared by identity
-class TableSighting:
+class TableSighting(Shared):
     """One table found in the map.
 
     center_xy: (2,) world x, y of the fitted circle's centre, m; radius_m: its radius, m (the
@@ -74,6 +76,9 @@ class TableSighting:
     fit_rms_m: float
     num_cells: int
     arc_deg: float
+
+    def __post_init__(self):  # a value: the copies of the mission's state share it
+        object.__setattr__(self, "center_xy", read_only(self.center_xy))
 
 
 @dc.dataclass(frozen=True)

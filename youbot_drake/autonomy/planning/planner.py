@@ -32,6 +32,7 @@ from youbot_drake import ticks
 from youbot_drake.autonomy.planning.explore import Explorer, ExploreSettings
 from youbot_drake.autonomy.planning.goto import GoTo, GoToSettings
 from youbot_drake.autonomy.planning.wander import WanderSettings, wander
+from youbot_drake.autonomy.values import Shared, read_only
 
 GOAL_KINDS = ("stop", "wander", "explore", "pose")
 FINAL_STATES = ("arrived", "unreachable", "explored")
@@ -59,7 +60,7 @@ class PlannerGoal:
 
 
 @dc.dataclass(frozen=True, eq=False)  # holds arrays: compared by identity
-class PlannerStatus:
+class PlannerStatus(Shared):
     """How the goal `goal_id` stands: "idle", "moving", "arrived", "unreachable" or "explored".
     `path_xy` (k, 2) is the path being followed (world, m) and `target_xy` where it leads, if
     any: for pictures."""
@@ -69,16 +70,9 @@ class PlannerStatus:
     path_xy: np.ndarray | None = None
     target_xy: np.ndarray | None = None
 
-    def __post_init__(self):
-        for name in ("path_xy", "target_xy"):  # read-only copies: the status is a value
-            value = getattr(self, name)
-            if value is not None:
-                value = np.array(value, dtype=float)
-                value.flags.writeable = False
-                object.__setattr__(self, name, value)
-
-    def __deepcopy__(self, memo):  # frozen, its arrays read-only: Drake's copies of the state share it
-        return self
+    def __post_init__(self):  # a value: the copies of the planner's state share it
+        for name in ("path_xy", "target_xy"):
+            object.__setattr__(self, name, read_only(getattr(self, name)))
 
 
 @dc.dataclass
