@@ -159,6 +159,16 @@ def test_the_1_iv_map_is_drawn_with_the_surface_margin_and_the_others_without():
         assert grid.get_value().settings.surface_margin_cells == margin, localization
 
 
+def test_a_saved_map_goes_on_with_the_surface_margin_in_1_iv():
+    from youbot_drake.autonomy.estimation.slam import SLAM_SURFACE_MARGIN_CELLS
+
+    saved = OccupancyGrid(GridSettings(size_m=4.0), (0.0, 0.0))  # as read from a file: no margin
+    mapper = make_autonomy("slam", PERIOD, initial_grid=saved).GetSubsystemByName("mapper")
+    grid = mapper.CreateDefaultContext().get_abstract_state(0).get_value()
+    assert grid.settings.surface_margin_cells == SLAM_SURFACE_MARGIN_CELLS
+    assert saved.settings.surface_margin_cells == 0.0  # the caller's grid is its own
+
+
 def test_the_other_modes_autonomies_are_refused_in_1_iv():
     for localization in ("gps", "beacons", "beacons-5m"):
         with pytest.raises(WiringError, match="1.iv does not let"):

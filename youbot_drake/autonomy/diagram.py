@@ -10,6 +10,7 @@ commands. Its input ports are named exactly like the station's sensor outputs th
 `check_wiring` refuses any input the milestone does not allow (ground truth never is).
 """
 
+import copy
 import dataclasses as dc
 import math
 
@@ -91,6 +92,10 @@ def make_autonomy(localization: str, period_s: float, mapper: MapperSettings = M
         slam_grid = slam_grid_settings()
         mapper = dc.replace(mapper, grid=dc.replace(mapper.grid, size_m=max(mapper.grid.size_m, slam_grid.size_m),
                                                     surface_margin_cells=slam_grid.surface_margin_cells))
+        if initial_grid is not None:  # a saved map, read with the default settings, goes on with the margin
+            initial_grid = copy.deepcopy(initial_grid)  # copy on write: the caller's grid stays its own
+            initial_grid.settings = dc.replace(initial_grid.settings,
+                                               surface_margin_cells=slam_grid.surface_margin_cells)
     if slam:
         mapper = dc.replace(mapper, ray_interleave=SLAM_RAY_INTERLEAVE)
     mapping = builder.AddNamedSystem("mapper", Mapper(period_s, center_xy, mapper, initial_grid=initial_grid,
