@@ -48,6 +48,7 @@ from youbot_drake.autonomy.manipulation.pick_and_place import (
     plan_pick,
     plan_place,
 )
+from youbot_drake.autonomy.values import Shared
 
 KINDS = ("none", "pick", "place", "rest", "stage", "unstage")
 STATES = ("idle", "busy", "held", "missed", "placed", "staged", "at_rest", "failed")
@@ -59,7 +60,7 @@ def graspable(width_m: float) -> bool:
 
 
 @dc.dataclass(frozen=True)
-class GraspRequest:
+class GraspRequest(Shared):  # of numbers, tuples and frozen boxes
     """What the mission asks of the arm.
 
     kind "pick": take the object whose estimated centre is `target_xyz` (world, m), from the
@@ -126,9 +127,6 @@ class GraspRequest:
             raise ValueError(f"GraspRequest.object_width_m: expected a width between 0 and the gripper's "
                              f"{ym.GRIPPER_OPEN_M} m opening, got {self.object_width_m!r}")
 
-    def __deepcopy__(self, memo):  # frozen, of numbers, tuples and frozen boxes: Drake's copies of the state share it
-        return self
-
     def _check_platform(self):
         if not 0 <= self.slot < len(ym.PLATFORM_SLOTS_B):
             raise ValueError(f"GraspRequest.slot: a {self.kind} needs a platform slot 0..{len(ym.PLATFORM_SLOTS_B) - 1}, "
@@ -142,7 +140,7 @@ class GraspRequest:
 
 
 @dc.dataclass(frozen=True)
-class GraspStatus:
+class GraspStatus(Shared):  # of numbers and strings
     """How the last request stands. `state`: "idle" (nothing asked yet), "busy", "held" (pick
     or unstage done: the object in hand, the arm in the carry pose), "missed" (pick failed:
     the fingers closed on nothing, or the object slipped out while lifting; the gripper is open and the
@@ -155,9 +153,6 @@ class GraspStatus:
     request_id: int = 0
     state: str = "idle"
     message: str = ""
-
-    def __deepcopy__(self, memo):  # frozen, of numbers and strings: Drake's copies of the state share it
-        return self
 
 
 @dc.dataclass(frozen=True)
@@ -206,8 +201,10 @@ STAGES = {
 }
 
 
+# A value: each stage makes a new Job with a new dict of motions (step_job), and the
+# trajectories are only read, so Drake's copies of the state share it (no trajectory copies).
 @dc.dataclass(frozen=True)
-class Job:
+class Job(Shared):
     """The request being worked on: its id and kind, the stage (a STAGES key, or "done") and
     when it began (s), the arm trajectories of the stages still to play, the width checked at
     a pick, what the grasp check said, and of the object in hand (from the last pick, for the
@@ -224,11 +221,6 @@ class Job:
     grasp_offset_z_m: float | None = None
     grasp_kind: str = "side"
     held_box_G: ObstacleBox | None = None
-
-    # A value: each stage makes a new Job with a new dict of motions (step_job), and the
-    # trajectories are only read, so Drake's copies of the state share it (no trajectory copies).
-    def __deepcopy__(self, memo):
-        return self
 
 
 def start_job(request: GraspRequest, t: float, job: Job, arm_measured, arm_command,

@@ -383,6 +383,8 @@ def surface_margin(end_u, end_v, du, dv, hit, margin_cells: float, max_cells: fl
     (a table's rim seen edge on, a wall's end) the neighbour beyond the edge lies far behind,
     and the ray is taken as grazing, which it is. A ray with no hit beside it is taken as square
     to its surface (margin_cells). du, dv: the rays' unit directions."""
+    if max_cells <= 0:
+        return np.zeros(du.shape)
     sin = np.ones(du.shape)
     for mine, theirs in ((slice(1, None), slice(None, -1)), (slice(None, -1), slice(1, None))):
         t_u, t_v = end_u[theirs] - end_u[mine], end_v[theirs] - end_v[mine]
@@ -391,8 +393,6 @@ def surface_margin(end_u, end_v, du, dv, hit, margin_cells: float, max_cells: fl
             side = np.abs(du[mine] * t_v - dv[mine] * t_u) / length
         usable = hit[mine] & hit[theirs] & (length > 1e-9)
         sin[mine] = np.where(usable, np.minimum(sin[mine], side), sin[mine])
-    if max_cells <= 0:
-        return np.zeros(du.shape)
     return margin_cells / np.maximum(sin, margin_cells / max_cells)
 
 

@@ -31,6 +31,7 @@ from youbot_drake.autonomy.planning.goto import GoToSettings, hold
 from youbot_drake.autonomy.planning.grid_planner import Blacklist, ExplorationSettings, next_goal
 from youbot_drake.autonomy.planning.smoothing import roomy_cells, smooth_path, waypoints_to_world
 from youbot_drake.autonomy.planning.viewpoints import in_view
+from youbot_drake.autonomy.values import frozen
 from youbot_drake.youbot_model import BASE_MAX_RIM_SPEED_M_S
 
 
@@ -159,7 +160,7 @@ class Explorer:
         if len(looked_at):
             seen[looked_at[:, 0], looked_at[:, 1]] = True
             frontier[looked_at[:, 0], looked_at[:, 1]] = False
-            self.seen_bits = _frozen(np.packbits(seen))
+            self.seen_bits = frozen(np.packbits(seen))
         goal = next_goal(grid, pose[:2], s.planner, self.blacklist, robot_yaw=float(pose[2]), frontier=frontier,
                          previous_cell=self.goal_cell)
         self.planned_at = t
@@ -173,10 +174,10 @@ class Explorer:
         waypoints = waypoints_to_world(cells, grid)
         waypoints[0] = pose[:2]  # start from where the robot is, not its cell's centre
         plan = goal.plan
-        self.escape_xy = _frozen(grid.cell_to_world(plan.entry_cell)) if plan.entry_cell != plan.start_cell else None
+        self.escape_xy = frozen(grid.cell_to_world(plan.entry_cell)) if plan.entry_cell != plan.start_cell else None
         if self.goal_xy is None or np.linalg.norm(goal.xy - self.goal_xy) > s.goal_switch_m:
             self._switch(goal.xy, pursuing, t, s)
-        self.goal_cell, self.goal_xy, self.waypoints = goal.cell, _frozen(goal.xy.copy()), _frozen(waypoints)
+        self.goal_cell, self.goal_xy, self.waypoints = goal.cell, frozen(goal.xy.copy()), frozen(waypoints)
         return True
 
     def _switch(self, xy, dropping: bool, t: float, s: ExploreSettings) -> None:
@@ -186,15 +187,9 @@ class Explorer:
         dropped = self.dropped[t - self.dropped[:, 3] <= s.flip_window_s]
         if dropping:
             dropped = np.vstack([dropped, [*self.goal_xy, self.best_distance, t]])
-        self.dropped = _frozen(dropped)
+        self.dropped = frozen(dropped)
         back = np.hypot(dropped[:, 0] - xy[0], dropped[:, 1] - xy[1]) <= s.goal_switch_m
         if back.any():
             self.best_distance = float(dropped[back, 2].min())
         else:
             self.best_distance, self.progress_at = np.inf, t
-
-
-def _frozen(array: np.ndarray) -> np.ndarray:
-    """The array, made read-only (the explorer's copies share it: see Explorer.__deepcopy__)."""
-    array.flags.writeable = False
-    return array

@@ -39,7 +39,7 @@ FINAL_STATES = ("arrived", "unreachable", "explored")
 
 
 @dc.dataclass(frozen=True)
-class PlannerGoal:
+class PlannerGoal(Shared):  # of numbers and tuples
     """What the mission asks of the planner. `pose` (x, y, yaw), `staging_xy` and `undock_xy`
     (m, world) are for "pose" goals (see the module)."""
 
@@ -54,9 +54,6 @@ class PlannerGoal:
             raise ValueError(f"unknown planner goal kind {self.kind!r} (expected one of: {', '.join(GOAL_KINDS)})")
         if self.kind == "pose" and self.pose is None:
             raise ValueError("a 'pose' goal needs its pose (x, y, yaw)")
-
-    def __deepcopy__(self, memo):  # frozen, of numbers and tuples: Drake's copies of the state share it
-        return self
 
 
 @dc.dataclass(frozen=True, eq=False)  # holds arrays: compared by identity
