@@ -34,6 +34,7 @@ grasp's pitch down to its place, which those poses do not reach.
 
 from __future__ import annotations
 
+import dataclasses as dc
 import math
 
 import numpy as np
@@ -216,12 +217,8 @@ def _choose(m, t, r, tools):
     s = tools.settings
     if m._nothing_more(t, s):
         return None
-    left = set(m._left(s))
     table = m.tables[m.source]
-    present = sorted(i for i in m._packed_present if m.objects[i] is not None)
-    objects = [(estimate_box(m.objects[i]), m.objects[i].shape) for i in present]
-    order = grasps.pick_order(objects, table.center_xy, TABLE_HEIGHT_M, TABLE_DIAMETER_M / 2, s.packed_grasp_kinds)
-    candidates = [(present[e.index], e) for e in order if present[e.index] in left]
+    candidates = _pick_order(m, s)
     passable = passable_floor(r.grid)
     unplaceable = {}
     for i, e in candidates:
@@ -240,7 +237,7 @@ def _choose(m, t, r, tools):
                 continue
             docked = docked_for(r.grid, passable, table.center_xy, option, s.staging_m, s.min_clearance_m)
             if docked is not None:
-                pushed = tuple(present[j] for j in sorted(pushed))
+                pushed = tuple(sorted(pushed))
                 m._note(t, f"object {describe(m, i)}: no object has a free grasp: its pads push "
                            f"{', '.join(describe(m, j) for j in pushed)} aside")
                 return i, option, pushed, docked
@@ -257,7 +254,7 @@ def _choose(m, t, r, tools):
         elif m._failed_options.get(i):
             why = f"every free grasp failed ({len(m._failed_options[i])} tried)"
         elif e.blocking:
-            why = "no free grasp: blocked by " + ", ".join(describe(m, present[j]) for j in sorted(e.blocking))
+            why = "no free grasp: blocked by " + ", ".join(describe(m, j) for j in sorted(e.blocking))
         else:
             why = "no grasp the base can stand beside the table for"
         m._note(t, f"object {describe(m, i)}: {why}: given up")
@@ -276,19 +273,28 @@ def pickable_left(m, tools, besides) -> list[int]:
     """The objects left on the packed table (but `besides`, the one in hand) that the last model
     gives a free or a pushing grasp option not yet refused (grasps.pick_order; the base poses'
     clearance on the map is left to `_choose`)."""
-    s = tools.settings
+    out = []
+    for i, e in _pick_order(m, tools.settings, besides):
+        failed = m._failed_options.get(i, [])
+        if any(o not in failed for o in e.free) or any(o not in failed for o, _ in e.pushing):
+            out.append(i)
+    return out
+
+
+def _pick_order(m, s, besides=None) -> list:
+    """(index, grasps.Accessibility) of each object left to fetch from the packed table, in its
+    pick order on the last model, the Accessibility's indices (its own, its blocking and pushed
+    neighbours') the objects' indices in the mission; `besides` (the object in hand) is
+    neither picked nor an obstacle."""
     left = set(m._left(s)) - {besides}
     table = m.tables[m.source]
     present = sorted(i for i in m._packed_present if m.objects[i] is not None and i != besides)
     objects = [(estimate_box(m.objects[i]), m.objects[i].shape) for i in present]
     order = grasps.pick_order(objects, table.center_xy, TABLE_HEIGHT_M, TABLE_DIAMETER_M / 2, s.packed_grasp_kinds)
-    out = []
-    for e in order:
-        i = present[e.index]
-        failed = m._failed_options.get(i, [])
-        if i in left and (any(o not in failed for o in e.free) or any(o not in failed for o, _ in e.pushing)):
-            out.append(i)
-    return out
+    return [(present[e.index], dc.replace(e, index=present[e.index],
+                                          blocking=frozenset(present[j] for j in e.blocking),
+                                          pushing=tuple((o, frozenset(present[j] for j in p)) for o, p in e.pushing)))
+            for e in order if present[e.index] in left]
 
 
 def start_pick(m, t, r, tools, mission) -> None:
