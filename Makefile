@@ -34,7 +34,10 @@ bench: $(VENV)/.installed
 	$(PY) -m benchmarks.exploration --localization gps --out $(OUT)/bench
 	$(PY) -m benchmarks.exploration --localization beacons --out $(OUT)/bench
 	$(PY) -m benchmarks.exploration --localization beacons-5m --out $(OUT)/bench
+	$(PY) -m benchmarks.exploration --localization slam --scenarios house_2022 house_diagonal --out $(OUT)/bench
+	$(PY) -m benchmarks.phases --localization gps --runs 3 --out $(OUT)/bench
 	$(PY) -m benchmarks.mission --out $(OUT)/bench
+	$(PY) -m benchmarks.mission --tables all --out $(OUT)/bench/all
 
 ## sweep: a small sweep on a local Ray (2 workers): 4 random houses, 1.i gps, seeds 0-1; out/sweep/report.md
 sweep: $(VENV)/.installed
