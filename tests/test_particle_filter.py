@@ -359,7 +359,10 @@ def test_a_copy_steps_as_the_original_would_and_apart_from_it(middle_drive):
     d = middle_drive
     pf = filter_at(d.true[0][:2], d.compass[0])
     twin = copy.deepcopy(pf)
-    assert twin.settings is pf.settings and twin.xy is not pf.xy and twin.rng is not pf.rng
+    assert twin.settings is pf.settings and twin.rng is not pf.rng
+    # The two share the particles' arrays until a step binds new ones: read-only meanwhile.
+    with pytest.raises(ValueError):
+        twin.xy[0, 0] = 0.0
     before = pf.xy.copy()
     for k in range(1, 20):
         twin.step(relative_pose(d.odometry[k - 1], d.odometry[k]), d.ranges[k], BEACONS, d.compass[k])

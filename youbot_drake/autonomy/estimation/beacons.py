@@ -119,6 +119,15 @@ class BeaconEstimate:
     field_built_at: float = -math.inf
     ticks: int = 0
 
+    # Drake copies this state twice a tick: the filter copies itself cheaply, the map and the
+    # field are shared until written, and last_odometry is replaced, never written in place.
+    def __deepcopy__(self, memo):
+        twin = copy.copy(self)
+        twin.filter = copy.deepcopy(self.filter, memo)
+        twin.reference = copy.deepcopy(self.reference, memo)
+        twin.field = copy.deepcopy(self.field, memo)
+        return twin
+
 
 class BeaconPoseEstimator(LeafSystem):
     """Inputs `beacons.ranges` [n] (NaN = not heard), `beacons.positions` [3 n], `compass.yaw`

@@ -169,11 +169,16 @@ class ParticleFilter:
 
     def __deepcopy__(self, memo):
         """A copy whose steps draw what this filter's would. Drake copies the estimator's
-        state twice a tick: copying the arrays and moving the generator's state into a new
-        generator takes ~20 us where deepcopy's pickle of the generator took ~55 us, 150 us
-        for the whole filter. The settings are shared: the filter never changes them."""
+        state twice a tick: the copy shares the particles' arrays, which the filter never
+        writes in place (each step binds new ones; shared ones are made read-only, so that a
+        write in place fails instead of changing both), and moves the generator's state into
+        a new generator (~20 us, where deepcopy's pickle of the generator took ~55 us). The
+        settings are shared: the filter never changes them."""
         twin = object.__new__(type(self))
-        twin.__dict__.update({k: v.copy() if isinstance(v, np.ndarray) else v for k, v in self.__dict__.items()})
+        twin.__dict__.update(self.__dict__)
+        for value in self.__dict__.values():
+            if isinstance(value, np.ndarray):
+                value.flags.writeable = False
         bits = type(self.rng.bit_generator)(0)
         bits.state = self.rng.bit_generator.state
         twin.rng = np.random.Generator(bits)
@@ -213,8 +218,10 @@ class ParticleFilter:
         step_x = dx + translation_std * noise[:, 0]
         step_y = dy + translation_std * noise[:, 1]
         c, sn = np.cos(self.yaw), np.sin(self.yaw)
-        self.xy[:, 0] += c * step_x - sn * step_y
-        self.xy[:, 1] += sn * step_x + c * step_y
+        xy = self.xy.copy()  # a new array: copies of the filter may share the old one
+        xy[:, 0] += c * step_x - sn * step_y
+        xy[:, 1] += sn * step_x + c * step_y
+        self.xy = xy
         self.yaw = wrap_angle(self.yaw + dyaw + rotation_std * noise[:, 2])
 
     def update(self, ranges, beacons_xyz, yaw) -> None:
@@ -349,8 +356,10 @@ class ParticleFilter:
         if not np.isfinite(yaw):
             _, mean_yaw, _ = self.estimate()
             yaw = mean_yaw
-        self.xy[worst] = fresh
-        self.yaw[worst] = wrap_angle(yaw + self.settings.compass_noise_std_rad * self.rng.standard_normal(m))
+        xy, yaws = self.xy.copy(), self.yaw.copy()  # new arrays: copies may share the old ones
+        xy[worst] = fresh
+        yaws[worst] = wrap_angle(yaw + self.settings.compass_noise_std_rad * self.rng.standard_normal(m))
+        self.xy, self.yaw = xy, yaws
         log_likelihood, _ = self._log_likelihood(ranges, beacons, heard)
         self.log_weights = _normalised(log_likelihood)
         self.lost_count = 0

@@ -26,6 +26,11 @@ class PosedShapes:
     rotations: np.ndarray
     origins: np.ndarray
     sizes: np.ndarray
+    # What _near works out from the shapes alone, kept for the next cast of the same shapes
+    # (a scene at rest is posed once: SceneShapes.posed): the bounding radii, and the half
+    # extents along the last plane normal asked for.
+    _radius: np.ndarray | None = dc.field(default=None, repr=False, compare=False)
+    _extent: tuple | None = dc.field(default=None, repr=False, compare=False)
 
 
 def _in_frames(shapes: PosedShapes, origin, directions):
@@ -105,24 +110,29 @@ def _near(kind: str, shapes: PosedShapes, origin, normal, max_range: float) -> n
     """Which shapes a ray from `origin` in the plane through it with `normal` (None: any ray)
     may meet within max_range: the others are left out of the cast (an exact test on the
     plane, a bounding sphere for the range)."""
-    if kind == "box":
-        radius = np.sqrt(np.sum(shapes.sizes**2, axis=1))
-    elif kind == "cylinder":
-        radius = np.hypot(shapes.sizes[:, 0], shapes.sizes[:, 1])
-    else:
-        radius = shapes.sizes[:, 0]
+    if shapes._radius is None:
+        if kind == "box":
+            shapes._radius = np.sqrt(np.sum(shapes.sizes**2, axis=1))
+        elif kind == "cylinder":
+            shapes._radius = np.hypot(shapes.sizes[:, 0], shapes.sizes[:, 1])
+        else:
+            shapes._radius = shapes.sizes[:, 0]
+    radius = shapes._radius
     offset = shapes.origins - origin
     keep = np.sqrt(np.sum(offset**2, axis=1)) <= max_range + radius
     if normal is not None:
-        # The shape's half extent along the normal (its support function).
-        if kind == "box":
-            extent = np.sum(np.abs(np.einsum("nji,j->ni", shapes.rotations, normal)) * shapes.sizes, axis=1)
-        elif kind == "cylinder":
-            along = np.abs(shapes.rotations[:, :, 2] @ normal)
-            extent = along * shapes.sizes[:, 1] + np.sqrt(np.maximum(0.0, 1 - along**2)) * shapes.sizes[:, 0]
-        else:
-            extent = radius
-        keep &= np.abs(offset @ normal) <= extent
+        normal = np.asarray(normal, dtype=float)
+        if shapes._extent is None or not np.array_equal(shapes._extent[0], normal):
+            # The shape's half extent along the normal (its support function).
+            if kind == "box":
+                extent = np.sum(np.abs(np.einsum("nji,j->ni", shapes.rotations, normal)) * shapes.sizes, axis=1)
+            elif kind == "cylinder":
+                along = np.abs(shapes.rotations[:, :, 2] @ normal)
+                extent = along * shapes.sizes[:, 1] + np.sqrt(np.maximum(0.0, 1 - along**2)) * shapes.sizes[:, 0]
+            else:
+                extent = radius
+            shapes._extent = (normal.copy(), extent)
+        keep &= np.abs(offset @ normal) <= shapes._extent[1]
     return keep
 
 
@@ -182,19 +192,28 @@ class SceneShapes:
                 np.array([X.translation() for _, X, _ in items]).reshape(-1, 3),
                 np.array([s for _, _, s in items], dtype=float).reshape(len(items), _SIZES[kind]),
             )
+        # The frames' poses at the last call of posed, and what it returned.
+        self._last = (None, None)
 
     def count(self) -> dict[str, int]:
         """How many shapes of each kind the casts see."""
         return {kind: len(frames) for kind, (frames, *_) in self._shapes.items()}
 
     def posed(self, query_object) -> dict[str, PosedShapes]:
-        """Every shape at its pose in the world now."""
+        """Every shape at its pose in the world now. A kind of shape none of whose frames has
+        moved since the last call is the last call's PosedShapes (the same numbers: the same
+        arithmetic on the same poses), so a scene at rest is posed once."""
         X_WF = np.array([query_object.GetPoseInWorld(frame).GetAsMatrix34() for frame in self._frames]).reshape(-1, 3, 4)
         R_WF, p_WF = X_WF[:, :, :3], X_WF[:, :, 3]
+        last_X, last = self._last
         out = {}
         for kind, (frame, R_FG, p_FG, sizes) in self._shapes.items():
+            if last_X is not None and np.array_equal(X_WF[frame], last_X[frame]):
+                out[kind] = last[kind]
+                continue
             R, p = R_WF[frame], p_WF[frame]
             out[kind] = PosedShapes(R @ R_FG, p + np.einsum("nij,nj->ni", R, p_FG), sizes)
+        self._last = (X_WF, out)
         return out
 
     def cast(self, query_object, origin, directions, plane_normal=None, max_range: float = np.inf) -> np.ndarray:
