@@ -1,6 +1,7 @@
 """The planner's costmap from an occupancy grid: impassable where the robot's disc would touch
 an occupied cell or leave the known free space, and a soft cost that keeps paths off walls."""
 
+import functools
 import math
 
 import numpy as np
@@ -46,12 +47,43 @@ def costmap(grid, robot_radius_m: float, soft_cost_weight: float = SOFT_COST_WEI
     window = (slice(max(rows[0] - pad, 0), rows[-1] + pad + 1), slice(max(cols[0] - pad, 0), cols[-1] + pad + 1))
     occupied = grid.occupied()[window]
     if occupied.any():
-        clearance = ndimage.distance_transform_edt(~occupied, sampling=res) - inflation_m
+        # The nearest occupied cell of each cell (scipy's feature transform, as
+        # distance_transform_edt finds it), and the cost by the offset to it from a table
+        # (_cost_by_offset: the same arithmetic as distance_transform_edt's distances and the
+        # soft cost on them, done once per offset rather than once per cell).
+        nearest = ndimage.distance_transform_edt(~occupied, sampling=res, return_distances=False, return_indices=True)
+        table = _cost_by_offset(pad, res, inflation_m, cutoff_m, soft_cost_weight, soft_cost_decay_m)
+        dr = nearest[0] - np.arange(occupied.shape[0], dtype=np.int32)[:, None]
+        dc = nearest[1] - np.arange(occupied.shape[1], dtype=np.int32)[None, :]
+        # Offsets beyond the table are further than the soft cost reaches: its edge holds 1.
+        np.clip(dr, -pad, pad, out=dr)
+        np.clip(dc, -pad, pad, out=dc)
+        local = table[dr + pad, dc + pad]
     else:
-        clearance = np.full(occupied.shape, np.inf)
-    near = clearance <= cutoff_m
-    local = np.ones(occupied.shape)
-    local[near] += soft_cost_weight * np.exp(-np.maximum(clearance[near], 0.0) / soft_cost_decay_m)
-    local[(clearance < 0) | ~free[window]] = np.inf
+        local = np.ones(occupied.shape)
+    local[~free[window]] = np.inf
     cost[window] = local
     return cost
+
+
+@functools.lru_cache(maxsize=8)
+def _cost_by_offset(pad: int, res: float, inflation_m: float, cutoff_m: float, soft_cost_weight: float,
+                    soft_cost_decay_m: float) -> np.ndarray:
+    """costmap's cost (2 pad + 1)^2 of a free cell by the offset (rows, cols) + pad from it to
+    its nearest occupied cell: distance_transform_edt's distance (sqrt((dr res)^2 + (dc res)^2),
+    its operations in its order) less inflation_m, then impassable below 0, the soft cost up to
+    cutoff_m, 1 beyond (and on the table's edge, which lies beyond it). Read-only."""
+    offsets = np.arange(-pad, pad + 1, dtype=np.float64)
+    d = np.stack(np.broadcast_arrays(offsets[:, None], offsets[None, :]))  # (2, n, n) as (dr, dc)
+    d = d.copy()
+    d[0] *= res
+    d[1] *= res
+    np.multiply(d, d, d)
+    clearance = np.sqrt(np.add.reduce(d, axis=0)) - inflation_m
+    near = clearance <= cutoff_m
+    near[[0, -1], :] = near[:, [0, -1]] = False
+    table = np.ones(clearance.shape)
+    table[near] += soft_cost_weight * np.exp(-np.maximum(clearance[near], 0.0) / soft_cost_decay_m)
+    table[clearance < 0] = np.inf
+    table.flags.writeable = False
+    return table
