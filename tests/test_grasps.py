@@ -19,7 +19,11 @@ from youbot_drake import scripted
 from youbot_drake import youbot_model as ym
 from youbot_drake.autonomy.manipulation import grasps
 from youbot_drake.autonomy.manipulation.arm_motion import PlanFailure, lowest_clearance_m
-from youbot_drake.autonomy.manipulation.base_placement import base_pose_beside
+from youbot_drake.autonomy.manipulation.base_placement import (
+    base_pose_beside,
+    base_pose_reaching_back,
+    chassis_clearance_m,
+)
 from youbot_drake.autonomy.manipulation.grasp_controller import GraspRequest
 from youbot_drake.autonomy.manipulation.kinematics import IkFailure, ObstacleBox, world_from_base
 from youbot_drake.autonomy.manipulation.pick_and_place import (
@@ -30,6 +34,7 @@ from youbot_drake.autonomy.manipulation.pick_and_place import (
     plan_pick,
     plan_place,
 )
+from youbot_drake.autonomy.mission.packed import STAGED_BOX_FLOOR_M
 
 from test_grasp_controller import Bench
 
@@ -255,6 +260,44 @@ def test_ik_for_a_long_lying_box_across_its_width_straddles_it_untouched(kin, ki
         kin.set_fingers(ym.GRIPPER_CLOSED_M)
     print(f"\n{kind}: the open gripper at the grasp clears the box by {clear * 1e3:.1f} mm")
     assert 0.0 < clear < 0.012  # the pads 10 mm from its sides at most
+
+
+def test_the_long_lying_box_of_table_2_is_reached_with_the_base_backed_up_to_the_table(kin, table2):
+    # blueRectangle, 0.14 m along world x, 0.2 m inside table 2's north rim: across its length
+    # (from the north) it is too long for the fingers, and from the west or the east the base
+    # side-on cannot stand near enough; its rear to the table, the arm reaching back, it can.
+    box, shape = table2["blueRectangle"]
+    (e,) = grasps.pick_order([(box, shape)], TABLE2, TABLE_TOP_Z, kinds=("side",))
+    assert not e.free and not e.pushing
+    (option,) = e.reaching_back
+    assert option.approach_yaw_rad == pytest.approx(0.0)  # from the west, closed near its west end
+    grasp, carry = GRASP_KINDS["side"]
+    with pytest.raises(ValueError):
+        base_pose_beside(TABLE2, option.target_W, option.approach_yaw_rad, reach_m=grasp.base_reach_m)
+    base = base_pose_reaching_back(TABLE2, option.target_W, option.approach_yaw_rad, grasp.back_reach_m)
+    assert chassis_clearance_m(base, TABLE2, 0.4) > 0.04
+    bearing = math.remainder(option.approach_yaw_rad - base.yaw_rad, 2 * math.pi)
+    assert math.radians(145) < abs(bearing) < math.radians(169)
+    # Two cylinders stand on the platform (the mission stages them first): the held box, reaching
+    # 0.095 m out past the tip, turns over their pockets to the carry pose, raised clear of them
+    # (the plan refuses a motion within 3 mm of an obstacle).
+    X_WB = world_from_base(base.as_array())
+    low = STAGED_BOX_FLOOR_M  # over the pocket's rim, the robot's own body
+    staged = [ObstacleBox.of(X_WB @ kin.slots_in_base[k] @ np.array([0.0, 0.0, (h + low) / 2]),
+                             (X_WB @ kin.slots_in_base[k]).rotation(), [0.025, 0.025, (h - low) / 2])
+              for k, h in ((0, 0.10), (1, 0.06))]
+    _, plan = plan_option(kin, option, box, obstacles=staged, base=base)
+    check_reached(kin, base, plan, option, grasp.pitch_down_rad)
+    assert abs(plan.approach.end_q[0]) > math.radians(145)  # J0 turned back over the rear
+    X_BG = kin.tip_in_base(plan.to_carry.end_q)
+    signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]).T
+    corners = X_BG @ (plan.held_box_G.pose() @ (signs * np.array(plan.held_box_G.half_sizes_m)[:, None]))
+    assert corners[2].min() > ym.PLATFORM_FLOOR_Z_M + ym.PLATFORM_MAX_OBJECT_HEIGHT_M  # over the tallest it holds
+    assert X_BG.translation()[2] > carry.height_m + 0.05
+    # The reach is that pose's, within a cm: 0.03 m further the arm does not get there.
+    far = base_pose_reaching_back(TABLE2, option.target_W, option.approach_yaw_rad, grasp.back_reach_m + 0.03)
+    with pytest.raises(IkFailure):
+        plan_option(kin, option, box, base=far)
 
 
 # ---------------------------------------------------------------- obstacles

@@ -173,7 +173,7 @@ def test_a_look_keeps_each_points_colour_and_where_the_camera_stood():
     assert np.allclose(look.views_W, [[0.0, 0.0, 0.2]] * 2)
 
 
-def test_an_upright_cylinder_rides_on_the_platform_while_another_object_has_an_option_the_last_goes_in_hand():
+def test_upright_cylinders_ride_on_the_platform_while_another_object_has_an_option_the_last_goes_in_hand():
     bench = PackedBench()
     m = bench.m
     for name in ("purpleRectangle", "whiteRectangle"):  # placed already
@@ -202,10 +202,30 @@ def test_an_upright_cylinder_rides_on_the_platform_while_another_object_has_an_o
     bench.planner_says("arrived")
     bench.tick()
     bench.tick()
-    assert len(bench.mission.grasp_request.obstacles) == 1  # the long lying box; not the staged cylinder
+    # The long lying box on the table and the staged cylinder on the platform.
+    assert len(bench.mission.grasp_request.obstacles) == 2
     bench.arm_says("held", "held at 47 mm")
-    # The long lying box has no option the base can stand for: the second cylinder goes in hand.
-    assert bench.tick() == "carry"
+    # The long lying box has an option the base reaches back for: the second cylinder is staged too.
+    assert bench.tick() == "stage"
+    bench.tick()
+    assert bench.mission.grasp_request.slot == 1
+    bench.arm_says("staged", "staged")
+    assert bench.tick() == "fetch"
+    bench.tick()
+    last = m._object
+    assert bench.names[last] == "blueRectangle"
+    assert m._option.kind == "side" and math.isclose(math.cos(m._option.approach_yaw_rad), 1.0)  # from the west
+    goal = bench.mission.goal
+    # Its rear to the table, turned so the arm reaches back within J0's limits.
+    bearing = math.remainder(m._option.approach_yaw_rad - goal.pose[2], 2 * math.pi)
+    assert math.radians(145) < abs(bearing) < math.radians(169)
+    bench.planner_says("arrived")
+    bench.tick()
+    bench.tick()
+    request = bench.mission.grasp_request
+    assert request.kind == "pick" and len(request.obstacles) == 2  # the two staged cylinders
+    bench.arm_says("held", "held at 49 mm")
+    assert bench.tick() == "carry"  # nothing left on the table: the last goes in hand
 
 
 def test_objects_blocked_on_a_model_made_before_the_last_picks_are_modelled_again_before_they_are_given_up():

@@ -1,5 +1,5 @@
 """Where the base stands to pick or place: a base pose beside a round table from which the
-arm reaches an object sideways, the direction the gripper moves in along, the chassis' gap to
+arm reaches an object sideways (or back over the chassis' rear, for an object further in), the direction the gripper moves in along, the chassis' gap to
 the table, and the spots on a target table where objects are put down.
 
 Everything here works from what the robot knows (a perceived object's centre, shape and yaw,
@@ -103,6 +103,43 @@ def base_pose_beside(table_xy, object_xy, approach_yaw_rad: float, reach_m: floa
         raise ValueError(f"base pose {pose} leaves {gap * 1e3:.0f} mm between chassis and table "
                          f"(at least {min_clearance_m * 1e3:.0f} mm wanted): reach further")
     return pose
+
+
+# The bearings (rad) of the object from the base's forward axis that `base_pose_reaching_back`
+# tries, in its turn to either side: J0 stops at +/-169 deg (ym.ARM_LIMITS_RAD), 4 deg kept for
+# the base's yaw error; the side grasp's picks of house_2022's long lying box from its table's
+# west rim planned at bearings of 145-169 deg (J0 0.46-0.48 m from the grasp point).
+BACK_BEARINGS_RAD = tuple(math.radians(d) for d in (165.0, 161.0, 157.0, 153.0, 149.0))
+
+
+def base_pose_reaching_back(table_xy, object_xy, approach_yaw_rad: float, reach_m: float,
+                            table_radius_m: float = 0.4, min_clearance_m: float = 0.03) -> BasePose:
+    """A base pose beside a table from which the arm reaches back over the chassis' rear to an
+    object: the J0 axis `reach_m` from it (horizontally), back along the approach direction,
+    the base facing away from it, turned so the object lies at one of BACK_BEARINGS_RAD (to
+    either side) from its forward axis: of those whose chassis clears the table by
+    `min_clearance_m`, the one clearing it most.
+
+    Why: the J0 axis is only 0.124 m inside the chassis' rear edge against 0.19 m inside its
+    sides, so with its rear to the table the arm reaches an object about 0.07 m further inside
+    the rim than `base_pose_beside` (its side to the table) does at the same reach, and the
+    turn keeps the rear's corner, not its middle, off the round table. Raises ValueError if
+    no bearing clears it.
+    """
+    j0 = np.asarray(object_xy[:2], dtype=float) - planar.rotate([reach_m, 0.0], approach_yaw_rad)
+    best, best_gap = None, -math.inf
+    for bearing in BACK_BEARINGS_RAD:
+        for sign in (1.0, -1.0):
+            yaw = math.remainder(approach_yaw_rad - sign * bearing, 2 * math.pi)
+            centre = j0 - planar.rotate([ym.ARM_BASE_X_M, 0.0], yaw)
+            pose = BasePose(float(centre[0]), float(centre[1]), yaw)
+            gap = chassis_clearance_m(pose, table_xy, table_radius_m)
+            if gap > best_gap:
+                best, best_gap = pose, gap
+    if best_gap < min_clearance_m:
+        raise ValueError(f"no base pose reaching back {reach_m} m to {np.round(object_xy[:2], 3).tolist()} "
+                         f"clears the table by {min_clearance_m * 1e3:.0f} mm (at best {best_gap * 1e3:.0f} mm)")
+    return best
 
 
 def place_spots(table_xy, count: int, radius_m: float = PLACE_RADIUS_M, first_bearing_rad: float = 0.0,

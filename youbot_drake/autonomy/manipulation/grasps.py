@@ -20,6 +20,10 @@ that fits the gripper, approached along the two horizontal directions at right a
   angles to that axis; its other faces slope and would squeeze it out of the fingers;
 - an upright cylinder: across its diameter from any direction (every 30 deg here), the tip on
   its centre or stopped 10 mm short of it.
+Where the base can stand for an option (`stance`): side-on beside the table at the kind's reach
+(base_placement.base_pose_beside), else with its rear to the table, the arm reaching back
+(base_placement.base_pose_reaching_back, the side grasp only): house_2022's long lying box,
+0.2 m inside its table's rim and taken along its length near its end, is reached only so.
 Why these and the test below are plain geometry and not the arm's IK: the order is decided for
 a whole table at once, before the base has gone anywhere; the plan of the chosen grasp then
 checks the arm itself against the obstacles (plan_pick with obstacles_W).
@@ -34,7 +38,7 @@ import numpy as np
 from pydrake.math import RotationMatrix
 
 from youbot_drake import youbot_model as ym
-from youbot_drake.autonomy.manipulation.base_placement import base_pose_beside
+from youbot_drake.autonomy.manipulation.base_placement import base_pose_beside, base_pose_reaching_back
 from youbot_drake.autonomy.manipulation.kinematics import ObstacleBox
 from youbot_drake.autonomy.manipulation.pick_and_place import GRASP_KINDS, tip_height_for
 
@@ -75,8 +79,9 @@ class GraspOption:
 @dc.dataclass(frozen=True)
 class Accessibility:
     """An object's grasp options on its table: all of them, the ones neither blocked nor asking
-    the base to stand inside the table (`free`), and the neighbours (indices into the list
-    given) standing in the way of at least one option the base could stand for."""
+    the base to stand inside the table with its side to it (`free`), and the neighbours
+    (indices into the list given) standing in the way of at least one option the base could
+    stand for side-on."""
 
     index: int
     options: tuple
@@ -85,6 +90,9 @@ class Accessibility:
     # Options only upright cylinders stand in the way of, which the pads push aside
     # (`pushed_aside`): (option, frozenset of the pushed neighbours' indices) pairs.
     pushing: tuple = ()
+    # Options nothing stands in the way of for which the base can only stand reaching back
+    # (`stance` "back"): tried after the free and the pushing ones.
+    reaching_back: tuple = ()
 
 
 def object_kind(box: ObstacleBox, shape: str) -> str:
@@ -308,18 +316,29 @@ def pushed_aside(option: GraspOption, neighbours, shapes, table_top_z: float, ap
     return blocking, pushed
 
 
-def standable(option: GraspOption, table_xy, table_radius_m: float) -> bool:
-    """Whether the base can stand for the option beside the table (base_pose_beside at the
-    kind's reach, either side)."""
-    reach = GRASP_KINDS[option.kind][0].base_reach_m
+STANCES = ("beside", "back")
+
+
+def stance(option: GraspOption, table_xy, table_radius_m: float) -> str | None:
+    """How the base can stand for the option beside the table: "beside" (base_pose_beside at
+    the kind's reach, either side), else "back" (base_pose_reaching_back at its back reach, if
+    the kind has one), else None."""
+    grasp = GRASP_KINDS[option.kind][0]
     for side in ("left", "right"):
         try:
-            base_pose_beside(table_xy, option.target_W, option.approach_yaw_rad, reach_m=reach,
+            base_pose_beside(table_xy, option.target_W, option.approach_yaw_rad, reach_m=grasp.base_reach_m,
                              table_radius_m=table_radius_m, side=side)
-            return True
+            return "beside"
         except ValueError:
             pass
-    return False
+    if grasp.back_reach_m is not None:
+        try:
+            base_pose_reaching_back(table_xy, option.target_W, option.approach_yaw_rad, grasp.back_reach_m,
+                                    table_radius_m=table_radius_m)
+            return "back"
+        except ValueError:
+            pass
+    return None
 
 
 def accessibility(objects, table_xy, table_top_z: float, table_radius_m: float = 0.4,
@@ -332,17 +351,22 @@ def accessibility(objects, table_xy, table_top_z: float, table_radius_m: float =
         shapes = [s for j, (_, s) in enumerate(objects) if j != i]
         index_of = [j for j in range(len(objects)) if j != i]
         options = grasp_options(box, shape, table_top_z, kinds)
-        free, blocking, pushing = [], set(), []
+        free, blocking, pushing, back = [], set(), [], []
         for option in options:
-            if not standable(option, table_xy, table_radius_m):
+            where = stance(option, table_xy, table_radius_m)
+            if where is None:
                 continue
             hit, pushed = pushed_aside(option, others, shapes, table_top_z)
+            if where == "back":  # a last resort: its blockers do not count in the order
+                if not hit and not pushed:
+                    back.append(option)
+                continue
             blocking.update(index_of[k] for k in hit + pushed)
             if not hit and not pushed:
                 free.append(option)
             elif not hit:
                 pushing.append((option, frozenset(index_of[k] for k in pushed)))
-        out.append(Accessibility(i, tuple(options), tuple(free), frozenset(blocking), tuple(pushing)))
+        out.append(Accessibility(i, tuple(options), tuple(free), frozenset(blocking), tuple(pushing), tuple(back)))
     return out
 
 
@@ -350,12 +374,13 @@ def pick_order(objects, table_xy, table_top_z: float, table_radius_m: float = 0.
                kinds=("side", "top")) -> list[Accessibility]:
     """The objects' accessibility, the most accessible first: those with a free option before
     those with none, those whose pads would push neighbours aside (`pushing`) before those
-    with neither, then the fewest neighbours in the way of its options, then the larger share
+    with neither, those with an option reaching back (`reaching_back`) before those without,
+    then the fewest neighbours in the way of its options, then the larger share
     of its options free. Ties keep the order given. Pick the first, then order again without
     it: its neighbours may come free."""
     entries = accessibility(objects, table_xy, table_top_z, table_radius_m, kinds)
 
     def key(e: Accessibility):
-        return (not e.free, not e.pushing, len(e.blocking), -len(e.free) / max(1, len(e.options)))
+        return (not e.free, not e.pushing, not e.reaching_back, len(e.blocking), -len(e.free) / max(1, len(e.options)))
 
     return sorted(entries, key=key)

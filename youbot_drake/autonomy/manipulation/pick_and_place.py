@@ -65,7 +65,7 @@ from youbot_drake.autonomy.manipulation.arm_motion import (
     tip_line,
 )
 from youbot_drake.autonomy.manipulation.base_placement import SIDE_REACH_M, BasePose
-from youbot_drake.autonomy.manipulation.kinematics import ObstacleBox, YoubotKinematics, world_from_base
+from youbot_drake.autonomy.manipulation.kinematics import IkFailure, ObstacleBox, YoubotKinematics, world_from_base
 
 
 @dc.dataclass(frozen=True)
@@ -96,6 +96,12 @@ class SideGrasp:
     obstacle_clearance_m: float = 0.003
     # How far from the object (horizontally) the base puts the J0 axis for this grasp (m).
     base_reach_m: float = SIDE_REACH_M
+    # The same with the arm reaching back over the chassis' rear
+    # (base_placement.base_pose_reaching_back; None: this grasp does not): an object too far
+    # inside its table for the base standing side-on. Whole picks of house_2022's long lying
+    # box plan with the J0 axis 0.46-0.48 m from the grasp point (at 0.49 m the arm does not
+    # reach it; measured with plan_pick): the middle, 0.01 m either way for the base's error.
+    back_reach_m: float | None = 0.47
 
 
 @dc.dataclass(frozen=True)
@@ -113,6 +119,8 @@ class TopGrasp(SideGrasp):
     # Backing out along a 55 deg approach already rises 0.066 m: no more (it would be out of reach).
     retreat_up_m: float = 0.0
     base_reach_m: float = 0.32
+    # Its reach is 0.40 m at most (0.51 m the side grasp's): backing the base up gains nothing.
+    back_reach_m: float | None = None
 
 
 @dc.dataclass(frozen=True)
@@ -246,6 +254,43 @@ def tuck_configuration(kin: YoubotKinematics, j0_rad: float, carry: CarryPose = 
     return q
 
 
+# The platform's pockets begin this far from the J0 axis (m): the side slots' 0.34 m less half
+# a pocket's length (ym.PLATFORM_SLOTS_POLAR, ym.PLATFORM_POCKET_INSIDE_XY_M): 0.297 m.
+POCKETS_FROM_J0_M = min(r for r, _ in ym.PLATFORM_SLOTS_POLAR) - ym.PLATFORM_POCKET_INSIDE_XY_M[0] / 2
+# Over the pockets a held object's bottom clears the tallest object a pocket holds by this (m).
+OVER_POCKETS_M = 0.02
+
+
+def carry_for(kin: YoubotKinematics, carry: CarryPose, grasp: SideGrasp, held_box_G: ObstacleBox | None) -> CarryPose:
+    """The carry pose (and tuck) for an object held as `held_box_G` (its box in the gripper_tip
+    frame; None: not known): `carry` itself, unless at the tuck the object reaches out over
+    the platform's pockets (POCKETS_FROM_J0_M from the J0 axis), where it would sweep through
+    the objects staged there as the arm turns about J0: then as far out, raised until its
+    bottom clears the tallest object a pocket holds by OVER_POCKETS_M. Why: a 0.14 m box held
+    near its end (grasps.grasp_options stops the tip short of a lying box's centre) reaches
+    0.345 m out at the tuck, its bottom 0.215 m above the base frame against the 0.265 m top of
+    a staged 0.10 m cylinder (house_2022: it knocked one off the platform). If the arm does
+    not reach that high (the top grasp's pitch), `carry` itself. The pick's and the place's
+    plans both ask, so the place starts from the carry pose the pick ended at."""
+    if held_box_G is None:
+        return carry
+    X_BG = kin.tip_in_base(tuck_configuration(kin, 0.0, carry, grasp))
+    # Points through the box (every 1 cm or so along each side), those out over the pockets.
+    grid = np.stack(np.meshgrid(*(np.linspace(-h, h, max(2, int(round(2 * h / 0.01)) + 1))
+                                  for h in held_box_G.half_sizes_m), indexing="ij")).reshape(3, -1)
+    points_B = X_BG @ (held_box_G.pose() @ grid)
+    out = np.hypot(points_B[0] - kin.arm_base_in_base[0], points_B[1]) > POCKETS_FROM_J0_M
+    if not out.any():
+        return carry
+    over = ym.PLATFORM_FLOOR_Z_M + ym.PLATFORM_MAX_OBJECT_HEIGHT_M + OVER_POCKETS_M
+    raised = dc.replace(carry, height_m=carry.height_m + max(0.0, over - float(np.min(points_B[2, out]))))
+    try:
+        tuck_configuration(kin, 0.0, raised, grasp)
+    except IkFailure:
+        return carry  # out of reach (the top grasp's): the plans' obstacle checks say if it sweeps one
+    return raised
+
+
 def carry_configuration(kin: YoubotKinematics, carry: CarryPose = CarryPose(),
                         grasp: SideGrasp = SideGrasp()) -> np.ndarray:
     """The arm angles (rad) of the carry pose (J0 = 0)."""
@@ -352,13 +397,14 @@ def plan_pick(kin: YoubotKinematics, base_pose_xyyaw, object_center_W, approach_
         up_arm, q_lifted = tip_line(kin, grasp_B, lifted_B, f.approach_B, f.fingers_B, q_grasp, timing,
                                     None if clear is None else 0.0)
         lift = ArmMotion("lift", up_arm, ym.GRIPPER_CLOSED_M)
-        to_carry_path = joint_path([q_lifted, tuck_configuration(kin, q_lifted[0], carry, grasp),
-                                    carry_configuration(kin, carry, grasp)], timing)
-        to_carry = ArmMotion.joined("to_carry", to_carry_path, q_lifted, ym.GRIPPER_CLOSED_M, timing)
         held_box_G = None
         if object_box_W is not None:
             X_WG = f.X_WB @ kin.tip_in_base(q_grasp)
             held_box_G = object_box_W.moved(X_WG.inverse())
+        carry = carry_for(kin, carry, grasp, held_box_G)
+        to_carry_path = joint_path([q_lifted, tuck_configuration(kin, q_lifted[0], carry, grasp),
+                                    carry_configuration(kin, carry, grasp)], timing)
+        to_carry = ArmMotion.joined("to_carry", to_carry_path, q_lifted, ym.GRIPPER_CLOSED_M, timing)
 
         top_B = f.height_B(table_top_z)
         check_clear(kin, to_pre_grasp, top_B + grasp.clearance_m, "the tip")
@@ -393,6 +439,7 @@ def plan_place(kin: YoubotKinematics, base_pose_xyyaw, place_center_W, approach_
     Raises IkFailure or PlanFailure as `plan_pick` does.
     """
     f = _Frames(base_pose_xyyaw, place_center_W, approach_yaw_W, grasp, "place")
+    carry = carry_for(kin, carry, grasp, held_box_G)
     px, py, pz = (float(v) for v in place_center_W)
     tip_z = tip_height_for(pz, table_top_z, grasp) if grasp_offset_z_m is None else pz + grasp_offset_z_m
     placed_W = np.array([px, py, tip_z + grasp.place_gap_m])

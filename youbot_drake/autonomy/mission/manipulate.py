@@ -95,6 +95,10 @@ class ManipulationSettings:
     staging_m: float = 0.3
     # A base pose is used only if the chassis keeps this far (m) from everything mapped.
     min_clearance_m: float = 0.05
+    # The same for a pose reaching back over the chassis' rear (mission/packed.py), from the
+    # table as the disc it is: the arm reaches only 0.01 m past that pose's J0 axis
+    # (SideGrasp.back_reach_m), where the chassis clears table 2 by 47 mm.
+    back_min_clearance_m: float = 0.03
     # Tries at each object before it is given up.
     max_attempts: int = 3
     # Where the objects go on the target table (mission/place_plan.py).

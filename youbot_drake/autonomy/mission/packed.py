@@ -19,6 +19,10 @@ calls in here where the source is the packed table):
   the base cannot stand for its free options) and the mission goes on to its end;
   Where no object has a free option, an option whose open pads only push upright cylinders
   aside on their way in (grasps.pushed_aside: table 2's tilted box between its two cylinders);
+  then an option nothing blocks for which the base stands with its rear to the table, the
+  arm reaching back (grasps.stance "back": table 2's long lying box, taken from the west near
+  its end, too far inside the rim for the base side-on), the chassis kept
+  `back_min_clearance_m` off the table;
 - pick: the grasp controller's pick of that option (its kind, approach, target and width),
   with the other objects' boxes as obstacles (but those pushed aside) and the object's own box. A plan the controller
   refuses (state "failed": no arm motion was made) marks that option failed and the next is
@@ -38,12 +42,13 @@ import dataclasses as dc
 import math
 
 import numpy as np
-from pydrake.math import RotationMatrix
+from pydrake.math import RigidTransform, RotationMatrix
 
+from youbot_drake import youbot_model as ym
 from youbot_drake.autonomy.manipulation import grasps
-from youbot_drake.autonomy.manipulation.kinematics import ObstacleBox
+from youbot_drake.autonomy.manipulation.kinematics import ObstacleBox, world_from_base
 from youbot_drake.autonomy.manipulation.pick_and_place import GRASP_KINDS
-from youbot_drake.autonomy.mission.base_poses import docked_pose, model_view_poses, passable_floor
+from youbot_drake.autonomy.mission.base_poses import docked_pose, docked_reaching_back, model_view_poses, passable_floor
 from youbot_drake.autonomy.mission.shots import table_shots
 from youbot_drake.autonomy.mission.steps import Grasp
 from youbot_drake.autonomy.perception.segmentation import match_objects, segment_objects
@@ -78,6 +83,13 @@ def docked_for(grid, passable, table_xy, option, staging_m: float, min_clearance
     back along its approach, and its staging point; None if none is clear (base_poses.docked_pose)."""
     return docked_pose(grid, passable, table_xy, option.target_W[:2], [option.approach_yaw_rad], staging_m,
                        min_clearance_m, reach_m=GRASP_KINDS[option.kind][0].base_reach_m)
+
+
+def docked_back_for(grid, passable, table_xy, option, staging_m: float, min_clearance_m: float):
+    """The same for an option the base stands for reaching back over its rear, at the kind's
+    back reach (base_poses.docked_reaching_back); None if none is clear."""
+    return docked_reaching_back(grid, passable, table_xy, option.target_W[:2], option.approach_yaw_rad, staging_m,
+                                min_clearance_m, GRASP_KINDS[option.kind][0].back_reach_m)
 
 
 def describe(m, i: int) -> str:
@@ -211,7 +223,8 @@ def _choose(m, t, r, tools):
     """(index, GraspOption, indices of the neighbours its pads push aside, (base, staging)) of
     the next object to pick, or None (the objects left given up, each with its reason). A free
     option first; where no object left has one, an option whose pads push upright cylinders
-    aside (grasps.pushed_aside). "remodel" instead of giving up objects blocked by their
+    aside (grasps.pushed_aside); then one nothing blocks with the base reaching back over its
+    rear (Accessibility.reaching_back). "remodel" instead of giving up objects blocked by their
     neighbours or with no clear base pose for their free options when picks were made since
     the last model (`m._stale`)."""
     s = tools.settings
@@ -242,6 +255,18 @@ def _choose(m, t, r, tools):
                            f"{', '.join(describe(m, j) for j in pushed)} aside")
                 return i, option, pushed, docked
             unplaceable[i] = unplaceable.get(i, 0) + 1
+    for i, e in candidates:
+        failed = m._failed_options.get(i, [])
+        for option in e.reaching_back:
+            if option in failed:
+                continue
+            docked = docked_back_for(r.grid, passable, table.center_xy, option, s.staging_m,
+                                     s.back_min_clearance_m)
+            if docked is not None:
+                m._note(t, f"object {describe(m, i)}: the base reaches back over its rear for its "
+                           f"{option.kind} grasp from {math.degrees(option.approach_yaw_rad):.0f} deg")
+                return i, option, (), docked
+            unplaceable[i] = unplaceable.get(i, 0) + 1
     if m._stale and any(i in unplaceable or (e.blocking and not m._failed_options.get(i)) for i, e in candidates):
         # Blocked by neighbours, or free only where the base cannot stand, as a model made
         # before the last picks has them: a neighbour may have moved since, or be a part of
@@ -271,12 +296,13 @@ def stageable(m) -> bool:
 
 def pickable_left(m, tools, besides) -> list[int]:
     """The objects left on the packed table (but `besides`, the one in hand) that the last model
-    gives a free or a pushing grasp option not yet refused (grasps.pick_order; the base poses'
+    gives a free, a pushing or a reaching-back grasp option not yet refused (grasps.pick_order; the base poses'
     clearance on the map is left to `_choose`)."""
     out = []
     for i, e in _pick_order(m, tools.settings, besides):
         failed = m._failed_options.get(i, [])
-        if any(o not in failed for o in e.free) or any(o not in failed for o, _ in e.pushing):
+        if (any(o not in failed for o in e.free + e.reaching_back)
+                or any(o not in failed for o, _ in e.pushing)):
             out.append(i)
     return out
 
@@ -297,16 +323,45 @@ def _pick_order(m, s, besides=None) -> list:
             for e in order if present[e.index] in left]
 
 
+# A staged object's box starts this far above its pocket's floor (m): over the pocket's 0.010 m
+# rim, which is the robot's own body (the arm's plans keep the robot clear of obstacles, and
+# a box touching the pocket would leave no plan at all).
+STAGED_BOX_FLOOR_M = 0.015
+
+
+def staged_boxes(m, pose) -> tuple:
+    """The boxes (world) of the objects standing in the platform's slots, the base at `pose`
+    (x, y, yaw): each upright in its pocket (ym.PLATFORM_SLOTS_B), from
+    STAGED_BOX_FLOOR_M over its floor to the object's top (its estimated height,
+    ym.PLATFORM_MAX_OBJECT_HEIGHT_M at most, as it was staged), as wide as its footprint's
+    longer side."""
+    X_WB = world_from_base(pose)
+    boxes = []
+    for slot, j in sorted(m.staged.items()):
+        o = m.objects[j]
+        top = min(o.height_m, ym.PLATFORM_MAX_OBJECT_HEIGHT_M)
+        half = max(o.footprint_m) / 2
+        x, y, z, yaw = ym.PLATFORM_SLOTS_B[slot]
+        X_WS = X_WB @ RigidTransform(RotationMatrix.MakeZRotation(yaw), [x, y, z])
+        centre = X_WS @ np.array([0.0, 0.0, (top + STAGED_BOX_FLOOR_M) / 2])
+        boxes.append(ObstacleBox.of(centre, X_WS.rotation(), (half, half, (top - STAGED_BOX_FLOOR_M) / 2)))
+    return tuple(boxes)
+
+
 def start_pick(m, t, r, tools, mission) -> None:
-    """The grasp controller's pick of the chosen option, the other objects on the table as obstacles."""
+    """The grasp controller's pick of the chosen option, the other objects on the table and
+    those on the platform as obstacles (a long box held near its end reaches out past the
+    pockets' inner edge as the arm turns over them to the carry pose)."""
     i, option = m._object, m._option
     m.grasp_attempts += 1
     m.attempts[i] = m.attempts.get(i, 0) + 1
     # The neighbours the pads push aside are no obstacles: the pads touch them.
     obstacles = tuple(estimate_box(m.objects[j]) for j in sorted(m._packed_present)
                       if j != i and j not in m._pushed and m.objects[j] is not None)
+    obstacles += staged_boxes(m, r.pose)
     m._note(t, f"object {describe(m, i)}: {option.kind} grasp from {math.degrees(option.approach_yaw_rad):.0f} deg, "
-               f"{option.width_m * 1e3:.0f} mm across, {len(obstacles)} neighbours as obstacles")
+               f"{option.width_m * 1e3:.0f} mm across, {len(obstacles) - len(m.staged)} neighbours and "
+               f"{len(m.staged)} staged objects as obstacles")
     m._step = Grasp(mission.grasp("pick", base_pose=r.pose, target_xyz=option.target_W,
                                   approach_yaw_rad=option.approach_yaw_rad, object_width_m=option.width_m,
                                   table_top_z_m=TABLE_HEIGHT_M, grasp_kind=option.kind, obstacles=obstacles,
