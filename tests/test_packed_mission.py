@@ -263,3 +263,28 @@ def test_free_options_with_no_clear_base_pose_on_a_stale_model_are_modelled_agai
     m._stale = False
     assert packed._choose(m, 0.0, r, bench.tools) is None
     assert "no clear base pose" in m.given_up[bench.names.index("purpleRectangle")]
+
+
+def test_reaching_back_an_object_that_rides_on_the_platform_goes_before_one_that_cannot(monkeypatch):
+    from youbot_drake.autonomy.manipulation import grasps
+    from youbot_drake.autonomy.mission import packed
+
+    bench = PackedBench()
+    m = bench.m
+    for name in ("purpleRectangle", "whiteRectangle", "purpleCylinder"):  # placed already
+        m.objects[bench.names.index(name)] = None
+    m._packed_present = {i for i, o in enumerate(m.objects) if o is not None}
+    blue, yellow = bench.names.index("blueRectangle"), bench.names.index("yellowCylinder")
+    # As a beacons model had them (house_2022, seed 0): the cylinder's free grasps with no clear
+    # base pose, both objects with an option only reaching back, the long box first in the order.
+    monkeypatch.setattr(packed, "docked_for", lambda *args, **kwargs: None)
+    entries = dict(packed._pick_order(m, S))
+    yellow_back = next(o for o in entries[yellow].free if math.cos(o.approach_yaw_rad) < -0.5)  # from the east
+    order = [(blue, entries[blue]),
+             (yellow, grasps.Accessibility(yellow, entries[yellow].options, (), frozenset(), (), (yellow_back,)))]
+    monkeypatch.setattr(packed, "_pick_order", lambda *args, **kwargs: order)
+    r = Readings(bench.pose, np.zeros(9), bench.grid, bench.planner, grasp=bench.arm)
+    i, option, pushed, _ = packed._choose(m, 0.0, r, bench.tools)
+    assert (i, option) == (yellow, yellow_back) and pushed == ()
+    m._object, m._option = i, option
+    assert packed.stageable(m)

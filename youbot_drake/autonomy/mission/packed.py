@@ -255,18 +255,20 @@ def _choose(m, t, r, tools):
                            f"{', '.join(describe(m, j) for j in pushed)} aside")
                 return i, option, pushed, docked
             unplaceable[i] = unplaceable.get(i, 0) + 1
-    for i, e in candidates:
-        failed = m._failed_options.get(i, [])
-        for option in e.reaching_back:
-            if option in failed:
-                continue
-            docked = docked_back_for(r.grid, passable, table.center_xy, option, s.staging_m,
-                                     s.back_min_clearance_m)
-            if docked is not None:
-                m._note(t, f"object {describe(m, i)}: the base reaches back over its rear for its "
-                           f"{option.kind} grasp from {math.degrees(option.approach_yaw_rad):.0f} deg")
-                return i, option, (), docked
-            unplaceable[i] = unplaceable.get(i, 0) + 1
+    # Reaching back, the options that let the object ride on the platform first (stable): the one
+    # that cannot goes last, in hand, and one trip carries them all (house_2022, beacons, seed 0:
+    # the long lying box taken before the cylinder it blocked cost a trip of 76 s for the cylinder).
+    back = sorted(((i, e, o) for i, e in candidates for o in e.reaching_back),
+                  key=lambda c: not _stageable_with(m.objects[c[0]], c[2]))
+    for i, e, option in back:
+        if option in m._failed_options.get(i, []):
+            continue
+        docked = docked_back_for(r.grid, passable, table.center_xy, option, s.staging_m, s.back_min_clearance_m)
+        if docked is not None:
+            m._note(t, f"object {describe(m, i)}: the base reaches back over its rear for its "
+                       f"{option.kind} grasp from {math.degrees(option.approach_yaw_rad):.0f} deg")
+            return i, option, (), docked
+        unplaceable[i] = unplaceable.get(i, 0) + 1
     if m._stale and any(i in unplaceable or (e.blocking and not m._failed_options.get(i)) for i, e in candidates):
         # Blocked by neighbours, or free only where the base cannot stand, as a model made
         # before the last picks has them: a neighbour may have moved since, or be a part of
@@ -289,7 +291,11 @@ def _choose(m, t, r, tools):
 
 def stageable(m) -> bool:
     """Whether the object in hand (m._object, taken with m._option) may go on the platform."""
-    o, option = m.objects[m._object], m._option
+    return _stageable_with(m.objects[m._object], m._option)
+
+
+def _stageable_with(o, option) -> bool:
+    """Whether object estimate `o` taken with grasp option `option` may go on the platform."""
     return (option is not None and option.kind == "side" and o.kind in STAGE_KINDS
             and float(np.hypot(*(np.asarray(option.target_W[:2]) - o.center_xyz[:2]))) <= STAGE_OFF_CENTRE_M)
 
