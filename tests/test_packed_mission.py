@@ -288,3 +288,23 @@ def test_reaching_back_an_object_that_rides_on_the_platform_goes_before_one_that
     assert (i, option) == (yellow, yellow_back) and pushed == ()
     m._object, m._option = i, option
     assert packed.stageable(m)
+
+
+def test_a_new_object_in_a_model_made_again_has_the_table_modelled_once_more_before_giving_up(monkeypatch):
+    import dataclasses as dc
+
+    from youbot_drake.autonomy.mission import packed
+
+    bench = PackedBench()
+    m = bench.m
+    seen = [o for o in m.objects]
+    cylinder = seen[bench.names.index("yellowCylinder")]
+    ghost = dc.replace(cylinder, center_xyz=cylinder.center_xyz + [-0.04, 0.0, 0.0], kind="tilted_box", shape="box")
+    monkeypatch.setattr(packed, "segment_objects", lambda *args, **kwargs: list(seen) + [ghost])
+    m._packed_points = (np.zeros((1, 3)),) * 3
+    packed._build_model(m, 0.0)
+    assert m._stale and m.objects[-1] is ghost  # new: this model may be wrong
+    monkeypatch.setattr(packed, "segment_objects", lambda *args, **kwargs: list(seen) + [ghost])
+    m._packed_points = (np.zeros((1, 3)),) * 3
+    packed._build_model(m, 0.0)
+    assert not m._stale and len(m.objects) == len(seen) + 1  # seen again, matched: it stands

@@ -209,3 +209,19 @@ def test_a_new_model_after_a_pick_is_matched_to_the_old_one(tables):
 def _with_views(cloud, table_xy):
     points, colors, views = on_table(cloud, table_xy)
     return points, colors, TABLE_HEIGHT_M, views
+
+
+def test_an_object_seen_twice_is_kept_once_from_its_larger_part():
+    from youbot_drake.autonomy.perception.objects import ObjectEstimate
+    from youbot_drake.autonomy.perception.segmentation import MIN_APART_M, one_per_place
+
+    def estimate(x, y, n, kind="cylinder"):
+        return ObjectEstimate(np.array([x, y, 0.215]), 0.06, (0.05, 0.05), "cylinder", 0.0, n, kind=kind)
+
+    # house_diagonal's yellow cylinder as a cylinder and a tilted box 17 mm apart; a real
+    # neighbour touching it 0.05 m away stays.
+    cylinder, ghost = estimate(5.025, -5.275, 300), estimate(5.008, -5.273, 60, "tilted_box")
+    neighbour = estimate(4.975, -5.275, 250)
+    assert one_per_place([ghost, cylinder, neighbour]) == [cylinder, neighbour]
+    apart = estimate(5.025 + MIN_APART_M + 1e-3, -5.275, 40)
+    assert one_per_place([cylinder, apart]) == [cylinder, apart]

@@ -175,6 +175,12 @@ def _build_model(m, t):
             m.objects_seen.append(current[j])
             new.append(len(m.objects) - 1)
         m._packed_present = matched | set(new)
+        # An object no model before saw, on a table the robot only takes from, is most likely
+        # one seen where nothing stands (house_diagonal, corner_table: a tilted box beside a
+        # cylinder pushed aside, after the picks of its neighbours): this model may be wrong,
+        # so it is made again before objects are given up (_choose), once: the next one
+        # matches what it sees again.
+        m._stale = bool(new)
     m._note(t, f"packed table (model {m.packed_models}): {len(current)} objects: " + "; ".join(
         f"{describe(m, i)} at ({m.objects[i].center_xyz[0]:.3f}, {m.objects[i].center_xyz[1]:.3f})"
         for i in sorted(m._packed_present)) + (f" (new: {new})" if m.packed_models > 1 and new else ""))
@@ -226,7 +232,7 @@ def _choose(m, t, r, tools):
     aside (grasps.pushed_aside); then one nothing blocks with the base reaching back over its
     rear (Accessibility.reaching_back). "remodel" instead of giving up objects blocked by their
     neighbours or with no clear base pose for their free options when picks were made since
-    the last model (`m._stale`)."""
+    the last model, or it found a new object (`m._stale`)."""
     s = tools.settings
     if m._nothing_more(t, s):
         return None

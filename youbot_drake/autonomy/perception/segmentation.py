@@ -23,7 +23,9 @@ The steps:
    of the column of points each stands in), and the split kept when both halves fit better;
 5. each segment is fitted as a box and as an upright cylinder (box_fit); the better fit names
    the shape; a box is upright (its length within TILT_TOLERANCE_DEG of the vertical), lying
-   (within it of the horizontal) or tilted; upright and lying ones are set flat.
+   (within it of the horizontal) or tilted; upright and lying ones are set flat;
+6. of two estimates nearer each other than two objects can stand (MIN_APART_M), one object
+   seen twice, the one from fewer points is dropped (`one_per_place`).
 
 A table is modelled again after a pick that may have moved the neighbours (mission/packed.py):
 `match_objects` pairs the new model's objects with the old one's.
@@ -196,7 +198,27 @@ def segment_objects(points_W, colors, table_top_z_m: float = TABLE_HEIGHT_M, vie
     for segment in segments:
         for part in _split_if_two(segment, points, make, settings):
             objects.append(_estimate(part, colors, table_top_z_m))
+    objects = one_per_place(objects)
     return sorted(objects, key=lambda o: (round(o.center_xyz[0], 3), round(o.center_xyz[1], 3)))
+
+
+# No two of the course's objects stand with their centres closer than this (m, horizontally):
+# their narrowest side is 0.05 m, so touching ones are 0.05 m apart or more; 2 cm is left for
+# the fits' error. Closer estimates are one object seen twice: house_2022's tilted box as two
+# tilted boxes 20 mm apart (beacons, seed 0: views a few mm out of register), house_diagonal's
+# yellow cylinder as a cylinder and a tilted box 17 mm apart (gps, after a pick that pushed it).
+MIN_APART_M = 0.03
+
+
+def one_per_place(estimates, min_apart_m: float = MIN_APART_M) -> list[ObjectEstimate]:
+    """The estimates without those seen twice: of two whose centres are closer than
+    `min_apart_m` horizontally, the one made from more points is kept (the order given kept)."""
+    keep = list(estimates)
+    for o in sorted(estimates, key=lambda e: e.num_points):
+        if any(other is not o and float(np.hypot(*(np.asarray(o.center_xyz[:2]) - other.center_xyz[:2])))
+               < min_apart_m for other in keep):
+            keep = [e for e in keep if e is not o]
+    return keep
 
 
 # Two segments of one colour are tried as one object when their centroids are closer than this
