@@ -308,3 +308,20 @@ def test_a_new_object_in_a_model_made_again_has_the_table_modelled_once_more_bef
     m._packed_points = (np.zeros((1, 3)),) * 3
     packed._build_model(m, 0.0)
     assert not m._stale and len(m.objects) == len(seen) + 1  # seen again, matched: it stands
+
+
+def test_a_docked_pose_for_a_packed_grasp_keeps_clear_of_the_table_as_the_disc_it_is():
+    from youbot_drake.autonomy.manipulation.grasps import GraspOption
+    from youbot_drake.autonomy.mission import packed
+    from youbot_drake.autonomy.mission.base_poses import docked_pose, passable_floor
+
+    grid = room_with_table()
+    # A cylinder 0.17 m inside the rim, taken from the north (house_2022's yellow cylinder, with
+    # the long lying box gone): the chassis side-on stands 0.08 m off the rim, nearer the rim's
+    # lidar cells (up to a cell and a half outside it) than the 0.05 m asked for.
+    option = GraspOption("side", -math.pi / 2, (TABLE_XY[0], TABLE_XY[1] + 0.23, 0.215), 0.05)
+    passable = passable_floor(grid)
+    assert docked_pose(grid, passable, TABLE_XY, option.target_W[:2], [option.approach_yaw_rad], S.staging_m,
+                       S.min_clearance_m) is None
+    pose, staging = packed.docked_for(grid, passable, TABLE_XY, option, S.staging_m, S.min_clearance_m)
+    assert pose[1] > TABLE_XY[1] + 0.23 + 0.4 and abs(math.remainder(pose[2], math.pi)) < 1e-9  # north, side-on

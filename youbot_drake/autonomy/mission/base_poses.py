@@ -145,10 +145,11 @@ def docking(grid, passable, base, table_xy, staging_m: float, min_clearance_m: f
 
 
 def docked_pose(grid, passable, table_xy, object_xy, approach_yaws, staging_m: float, min_clearance_m: float,
-                reach_m: float = base_placement.SIDE_REACH_M):
+                reach_m: float = base_placement.SIDE_REACH_M, surroundings=None):
     """A base pose (x, y, yaw) beside the table from which the arm reaches object_xy sideways
     along one of `approach_yaws` (tried in order, left side then right), its J0 axis `reach_m`
-    from it, and its staging point (see `docking`); None if none is clear."""
+    from it, and its staging point (see `docking`, its clearance `surroundings`'s if given);
+    None if none is clear."""
     for yaw in approach_yaws:
         for side in ("left", "right"):
             try:
@@ -156,7 +157,7 @@ def docked_pose(grid, passable, table_xy, object_xy, approach_yaws, staging_m: f
             except ValueError:
                 continue
             pose = base.as_array()
-            staging = docking(grid, passable, pose, table_xy, staging_m, min_clearance_m)
+            staging = docking(grid, passable, pose, table_xy, staging_m, min_clearance_m, surroundings)
             if staging is not None:
                 return pose, staging
     return None

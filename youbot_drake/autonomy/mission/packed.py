@@ -48,7 +48,13 @@ from youbot_drake import youbot_model as ym
 from youbot_drake.autonomy.manipulation import grasps
 from youbot_drake.autonomy.manipulation.kinematics import ObstacleBox, world_from_base
 from youbot_drake.autonomy.manipulation.pick_and_place import GRASP_KINDS
-from youbot_drake.autonomy.mission.base_poses import docked_pose, docked_reaching_back, model_view_poses, passable_floor
+from youbot_drake.autonomy.mission.base_poses import (
+    Surroundings,
+    docked_pose,
+    docked_reaching_back,
+    model_view_poses,
+    passable_floor,
+)
 from youbot_drake.autonomy.mission.shots import table_shots
 from youbot_drake.autonomy.mission.steps import Grasp
 from youbot_drake.autonomy.perception.segmentation import match_objects, segment_objects
@@ -78,11 +84,17 @@ def estimate_box(o) -> ObstacleBox:
     return ObstacleBox.of(o.center_xyz, R, np.asarray(size, dtype=float) / 2)
 
 
-def docked_for(grid, passable, table_xy, option, staging_m: float, min_clearance_m: float):
+def docked_for(grid, passable, table_xy, option, staging_m: float, min_clearance_m: float, surroundings=None):
     """A base pose (x, y, yaw) for a grasp option, the arm's J0 axis at the option's kind's reach
-    back along its approach, and its staging point; None if none is clear (base_poses.docked_pose)."""
+    back along its approach, and its staging point; None if none is clear (base_poses.docked_pose).
+    The chassis keeps clear of the table as the disc it is and of the map's other cells
+    (base_poses.Surroundings): the rim's cells, up to a cell and a half outside it, took the
+    clearance of a base side-on to an object 0.17 m inside it to 36 mm (house_2022, beacons,
+    seed 0: the yellow cylinder's one free grasp had no clear base pose, which cost a trip);
+    `surroundings`: theirs, if made already."""
     return docked_pose(grid, passable, table_xy, option.target_W[:2], [option.approach_yaw_rad], staging_m,
-                       min_clearance_m, reach_m=GRASP_KINDS[option.kind][0].base_reach_m)
+                       min_clearance_m, reach_m=GRASP_KINDS[option.kind][0].base_reach_m,
+                       surroundings=surroundings or Surroundings.beside(grid, table_xy))
 
 
 def docked_back_for(grid, passable, table_xy, option, staging_m: float, min_clearance_m: float):
@@ -239,12 +251,14 @@ def _choose(m, t, r, tools):
     table = m.tables[m.source]
     candidates = _pick_order(m, s)
     passable = passable_floor(r.grid)
+    surroundings = Surroundings.beside(r.grid, table.center_xy)
     unplaceable = {}
     for i, e in candidates:
         failed = m._failed_options.get(i, [])
         free = [o for o in e.free if o not in failed]
         for option in free:
-            docked = docked_for(r.grid, passable, table.center_xy, option, s.staging_m, s.min_clearance_m)
+            docked = docked_for(r.grid, passable, table.center_xy, option, s.staging_m, s.min_clearance_m,
+                                surroundings)
             if docked is not None:
                 return i, option, (), docked
         if free:
@@ -254,7 +268,8 @@ def _choose(m, t, r, tools):
         for option, pushed in e.pushing:
             if option in failed:
                 continue
-            docked = docked_for(r.grid, passable, table.center_xy, option, s.staging_m, s.min_clearance_m)
+            docked = docked_for(r.grid, passable, table.center_xy, option, s.staging_m, s.min_clearance_m,
+                                surroundings)
             if docked is not None:
                 pushed = tuple(sorted(pushed))
                 m._note(t, f"object {describe(m, i)}: no object has a free grasp: its pads push "
