@@ -225,3 +225,26 @@ def test_an_object_seen_twice_is_kept_once_from_its_larger_part():
     assert one_per_place([ghost, cylinder, neighbour]) == [cylinder, neighbour]
     apart = estimate(5.025 + MIN_APART_M + 1e-3, -5.275, 40)
     assert one_per_place([cylinder, apart]) == [cylinder, apart]
+
+
+def test_a_shaded_side_whose_colour_fell_out_of_its_objects_is_not_an_object_of_its_own():
+    from youbot_drake.autonomy.perception.segmentation import _without_parts_of_others
+    from youbot_drake.autonomy.perception.objects import ObjectEstimate
+
+    def estimate(xyz, n, kind):
+        return ObjectEstimate(np.array(xyz), 0.06, (0.05, 0.05), "cylinder" if kind == "cylinder" else "box", 0.0, n,
+                              kind=kind, rotation=np.eye(3), size_m=(0.05, 0.05, 0.06))
+
+    # corner_table, the second model of table 2: the yellow cylinder (112 points) and 8 of its
+    # shaded side's points on its west face, taken for a "tilted box".
+    cylinder = estimate([0.025, -2.275, 0.215], 112, "cylinder")
+    rng = np.random.default_rng(0)
+    a = rng.uniform(math.radians(100), math.radians(170), 8)
+    side = np.column_stack([0.025 + 0.025 * np.cos(a), -2.275 + 0.025 * np.sin(a), rng.uniform(0.19, 0.245, 8)])
+    ghost = estimate([*side.mean(axis=0)[:2], 0.219], 8, "tilted_box")
+    neighbour = estimate([-0.025, -2.322, 0.21], 90, "lying_box")  # touching, its own points outside
+    near_side = np.column_stack([rng.uniform(-0.05, 0.0, 20), rng.uniform(-2.347, -2.297, 20), np.full(20, 0.21)])
+    cylinder_points = np.column_stack([0.025 + 0.025 * np.cos(np.linspace(0, 6, 112)),
+                                       -2.275 + 0.025 * np.sin(np.linspace(0, 6, 112)), np.full(112, 0.22)])
+    kept = _without_parts_of_others([cylinder, ghost, neighbour], [cylinder_points, side, near_side])
+    assert kept == [cylinder, neighbour]

@@ -24,8 +24,10 @@ The steps:
 5. each segment is fitted as a box and as an upright cylinder (box_fit); the better fit names
    the shape; a box is upright (its length within TILT_TOLERANCE_DEG of the vertical), lying
    (within it of the horizontal) or tilted; upright and lying ones are set flat;
-6. of two estimates nearer each other than two objects can stand (MIN_APART_M), one object
-   seen twice, the one from fewer points is dropped (`one_per_place`).
+6. a segment lying mostly inside a larger estimate's box is a part of that object (a shaded
+   side whose colour fell out of its own) and dropped; of two estimates nearer each other than
+   two objects can stand (MIN_APART_M), one object seen twice, the one from fewer points is
+   dropped (`one_per_place`).
 
 A table is modelled again after a pick that may have moved the neighbours (mission/packed.py):
 `match_objects` pairs the new model's objects with the old one's.
@@ -194,12 +196,35 @@ def segment_objects(points_W, colors, table_top_z_m: float = TABLE_HEIGHT_M, vie
 
     segments = [make(np.flatnonzero(labels == k)) for k in range(labels.max(initial=-1) + 1)]
     segments = _merge_parts(segments, make, settings)
-    objects = []
-    for segment in segments:
-        for part in _split_if_two(segment, points, make, settings):
-            objects.append(_estimate(part, colors, table_top_z_m))
-    objects = one_per_place(objects)
+    parts = [part for segment in segments for part in _split_if_two(segment, points, make, settings)]
+    objects = [_estimate(part, colors, table_top_z_m) for part in parts]
+    objects = one_per_place(_without_parts_of_others(objects, [points[part.index] for part in parts]))
     return sorted(objects, key=lambda o: (round(o.center_xyz[0], 3), round(o.center_xyz[1], 3)))
+
+
+# A segment most of whose points (this share) lie inside another, larger, estimate's box grown
+# by PART_MARGIN_M is a part of that object whose colour fell out of its own (corner_table: 8
+# points of the yellow cylinder's shaded side, chromaticity (0.13, 0.13, 0.06) against its lit
+# side's, made a "tilted box" inside the cylinder's box, which blocked every object left).
+PART_SHARE = 0.8
+PART_MARGIN_M = 0.005
+
+
+def _without_parts_of_others(estimates, points_of) -> list:
+    """The estimates but those from fewer points than another whose points lie mostly inside
+    that other's box (PART_SHARE, PART_MARGIN_M); `points_of[k]`: estimate k's points (M, 3)."""
+    keep = list(range(len(estimates)))
+    for k in sorted(keep, key=lambda k: estimates[k].num_points):
+        for j in keep:
+            o = estimates[j]
+            if j == k or o.num_points <= estimates[k].num_points or o.rotation is None or o.size_m is None:
+                continue
+            p_O = (points_of[k] - o.center_xyz) @ np.asarray(o.rotation)
+            inside = box_signed_distance(p_O, np.asarray(o.size_m) / 2) <= PART_MARGIN_M
+            if inside.mean() >= PART_SHARE:
+                keep.remove(k)
+                break
+    return [estimates[k] for k in keep]
 
 
 # No two of the course's objects stand with their centres closer than this (m, horizontally):
