@@ -173,7 +173,7 @@ def test_a_look_keeps_each_points_colour_and_where_the_camera_stood():
     assert np.allclose(look.views_W, [[0.0, 0.0, 0.2]] * 2)
 
 
-def test_an_upright_cylinder_rides_on_the_platform_while_another_object_has_an_option_the_last_goes_in_hand():
+def test_upright_cylinders_ride_on_the_platform_while_another_object_has_an_option_the_last_goes_in_hand():
     bench = PackedBench()
     m = bench.m
     for name in ("purpleRectangle", "whiteRectangle"):  # placed already
@@ -202,10 +202,30 @@ def test_an_upright_cylinder_rides_on_the_platform_while_another_object_has_an_o
     bench.planner_says("arrived")
     bench.tick()
     bench.tick()
-    assert len(bench.mission.grasp_request.obstacles) == 1  # the long lying box; not the staged cylinder
+    # The long lying box on the table and the staged cylinder on the platform.
+    assert len(bench.mission.grasp_request.obstacles) == 2
     bench.arm_says("held", "held at 47 mm")
-    # The long lying box has no option the base can stand for: the second cylinder goes in hand.
-    assert bench.tick() == "carry"
+    # The long lying box has an option the base reaches back for: the second cylinder is staged too.
+    assert bench.tick() == "stage"
+    bench.tick()
+    assert bench.mission.grasp_request.slot == 1
+    bench.arm_says("staged", "staged")
+    assert bench.tick() == "fetch"
+    bench.tick()
+    last = m._object
+    assert bench.names[last] == "blueRectangle"
+    assert m._option.kind == "side" and math.isclose(math.cos(m._option.approach_yaw_rad), 1.0)  # from the west
+    goal = bench.mission.goal
+    # Its rear to the table, turned so the arm reaches back within J0's limits.
+    bearing = math.remainder(m._option.approach_yaw_rad - goal.pose[2], 2 * math.pi)
+    assert math.radians(145) < abs(bearing) < math.radians(169)
+    bench.planner_says("arrived")
+    bench.tick()
+    bench.tick()
+    request = bench.mission.grasp_request
+    assert request.kind == "pick" and len(request.obstacles) == 2  # the two staged cylinders
+    bench.arm_says("held", "held at 49 mm")
+    assert bench.tick() == "carry"  # nothing left on the table: the last goes in hand
 
 
 def test_objects_blocked_on_a_model_made_before_the_last_picks_are_modelled_again_before_they_are_given_up():
@@ -243,3 +263,65 @@ def test_free_options_with_no_clear_base_pose_on_a_stale_model_are_modelled_agai
     m._stale = False
     assert packed._choose(m, 0.0, r, bench.tools) is None
     assert "no clear base pose" in m.given_up[bench.names.index("purpleRectangle")]
+
+
+def test_reaching_back_an_object_that_rides_on_the_platform_goes_before_one_that_cannot(monkeypatch):
+    from youbot_drake.autonomy.manipulation import grasps
+    from youbot_drake.autonomy.mission import packed
+
+    bench = PackedBench()
+    m = bench.m
+    for name in ("purpleRectangle", "whiteRectangle", "purpleCylinder"):  # placed already
+        m.objects[bench.names.index(name)] = None
+    m._packed_present = {i for i, o in enumerate(m.objects) if o is not None}
+    blue, yellow = bench.names.index("blueRectangle"), bench.names.index("yellowCylinder")
+    # As a beacons model had them (house_2022, seed 0): the cylinder's free grasps with no clear
+    # base pose, both objects with an option only reaching back, the long box first in the order.
+    monkeypatch.setattr(packed, "docked_for", lambda *args, **kwargs: None)
+    entries = dict(packed._pick_order(m, S))
+    yellow_back = next(o for o in entries[yellow].free if math.cos(o.approach_yaw_rad) < -0.5)  # from the east
+    order = [(blue, entries[blue]),
+             (yellow, grasps.Accessibility(yellow, entries[yellow].options, (), frozenset(), (), (yellow_back,)))]
+    monkeypatch.setattr(packed, "_pick_order", lambda *args, **kwargs: order)
+    r = Readings(bench.pose, np.zeros(9), bench.grid, bench.planner, grasp=bench.arm)
+    i, option, pushed, _ = packed._choose(m, 0.0, r, bench.tools)
+    assert (i, option) == (yellow, yellow_back) and pushed == ()
+    m._object, m._option = i, option
+    assert packed.stageable(m)
+
+
+def test_a_new_object_in_a_model_made_again_has_the_table_modelled_once_more_before_giving_up(monkeypatch):
+    import dataclasses as dc
+
+    from youbot_drake.autonomy.mission import packed
+
+    bench = PackedBench()
+    m = bench.m
+    seen = [o for o in m.objects]
+    cylinder = seen[bench.names.index("yellowCylinder")]
+    ghost = dc.replace(cylinder, center_xyz=cylinder.center_xyz + [-0.04, 0.0, 0.0], kind="tilted_box", shape="box")
+    monkeypatch.setattr(packed, "segment_objects", lambda *args, **kwargs: list(seen) + [ghost])
+    m._packed_points = (np.zeros((1, 3)),) * 3
+    packed._build_model(m, 0.0)
+    assert m._stale and m.objects[-1] is ghost  # new: this model may be wrong
+    monkeypatch.setattr(packed, "segment_objects", lambda *args, **kwargs: list(seen) + [ghost])
+    m._packed_points = (np.zeros((1, 3)),) * 3
+    packed._build_model(m, 0.0)
+    assert not m._stale and len(m.objects) == len(seen) + 1  # seen again, matched: it stands
+
+
+def test_a_docked_pose_for_a_packed_grasp_keeps_clear_of_the_table_as_the_disc_it_is():
+    from youbot_drake.autonomy.manipulation.grasps import GraspOption
+    from youbot_drake.autonomy.mission import packed
+    from youbot_drake.autonomy.mission.base_poses import docked_pose, passable_floor
+
+    grid = room_with_table()
+    # A cylinder 0.17 m inside the rim, taken from the north (house_2022's yellow cylinder, with
+    # the long lying box gone): the chassis side-on stands 0.08 m off the rim, nearer the rim's
+    # lidar cells (up to a cell and a half outside it) than the 0.05 m asked for.
+    option = GraspOption("side", -math.pi / 2, (TABLE_XY[0], TABLE_XY[1] + 0.23, 0.215), 0.05)
+    passable = passable_floor(grid)
+    assert docked_pose(grid, passable, TABLE_XY, option.target_W[:2], [option.approach_yaw_rad], S.staging_m,
+                       S.min_clearance_m) is None
+    pose, staging = packed.docked_for(grid, passable, TABLE_XY, option, S.staging_m, S.min_clearance_m)
+    assert pose[1] > TABLE_XY[1] + 0.23 + 0.4 and abs(math.remainder(pose[2], math.pi)) < 1e-9  # north, side-on
