@@ -110,11 +110,11 @@ def test_the_platform_is_on_unless_turned_off(command):
 
 
 @pytest.mark.parametrize("command", [["run"], ["manipulate", "--map", "out/explore"]])
-def test_tables_is_the_easy_table_unless_all_is_asked_for_and_another_value_exits_2(command, capsys):
+def test_tables_is_both_tables_unless_easy_is_asked_for_and_another_value_exits_2(command, capsys):
     from youbot_drake.cli import _manipulation, make_parser
 
-    assert _manipulation(make_parser().parse_args(command)).tables == "easy"
-    assert _manipulation(make_parser().parse_args([*command, "--tables", "all"])).tables == "all"
+    assert _manipulation(make_parser().parse_args(command)).tables == "all"
+    assert _manipulation(make_parser().parse_args([*command, "--tables", "easy"])).tables == "easy"
     with pytest.raises(SystemExit) as exit:
         make_parser().parse_args([*command, "--tables", "hard"])
     assert exit.value.code == 2

@@ -374,7 +374,7 @@ def run_sweep(args) -> dict:
 
 def _check_tables(args) -> None:
     """--tables: easy (table 1's objects, 2.i) or all (both source tables, 2.ii)."""
-    tables = getattr(args, "tables", "easy")
+    tables = getattr(args, "tables", "all")
     if tables not in TABLE_CHOICES:
         raise UsageError(f"--tables {tables}: expected one of {', '.join(TABLE_CHOICES)}")
 
@@ -431,7 +431,7 @@ def make_parser() -> argparse.ArgumentParser:
     explore.set_defaults(run=run_explore)
 
     for name, run, text, localization, time_limit in (
-            ("run", run_mission, "the whole mission: explore, then move the objects (2.i)", "beacons", 1200.0),
+            ("run", run_mission, "the whole mission: explore, then move the objects (2.i, 2.ii)", "beacons", 1200.0),
             ("manipulate", run_manipulate, "the mission from a saved map: tables and objects only", "beacons", 900.0)):
         command = commands.add_parser(name, help=text)
         if name == "manipulate":
@@ -448,8 +448,8 @@ def make_parser() -> argparse.ArgumentParser:
                              help=f"simulated seconds at most (default {time_limit:g})")
         command.add_argument("--record", metavar="FILE.html", help="write a Meshcat replay that opens in a browser")
         command.add_argument("--meshcat", action="store_true", help=MESHCAT_HELP)
-        command.add_argument("--tables", choices=TABLE_CHOICES, default="easy",
-                             help="easy: the easy table's objects (2.i, the default); all: the packed table's too (2.ii)")
+        command.add_argument("--tables", choices=TABLE_CHOICES, default="all",
+                             help="all: both source tables' objects (2.i and 2.ii, the default); easy: the easy table's only (2.i)")
         command.add_argument("--platform", action=argparse.BooleanOptionalAction, default=True,
                              help="stage up to three objects on the robot's back platform and carry four a trip "
                                   "(default; --no-platform: one at a time, in hand)")
@@ -468,7 +468,7 @@ def make_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--localization", default="gps", help="comma-separated: gps,beacons,beacons-5m (default gps)")
     sweep.add_argument("--command", dest="command_to_run", choices=("explore", "run"), default="explore",
                        help="what each run is: explore (1.i-1.iii) or run, the whole mission (default explore)")
-    sweep.add_argument("--tables", choices=TABLE_CHOICES, default="easy", help="for --command run (default easy)")
+    sweep.add_argument("--tables", choices=TABLE_CHOICES, default="all", help="for --command run (default all)")
     sweep.add_argument("--max-sim-time", type=float, default=None,
                        help="simulated seconds at most per run (default: the command's, 600 or 1200)")
     sweep.add_argument("--timeout", type=float, default=None,
