@@ -4,11 +4,11 @@ Commands:
   sim      build the station for a scenario, drive a short scripted motion, write metrics
            (and, with --record, a replay).
   explore  the robot explores the house on its own and maps it (1.i with GPS, 1.ii/1.iii
-           with beacons through a particle filter);
+           with beacons through a particle filter, 1.iv with neither: SLAM);
            writes metrics.json, map.png, map.pgm + map.yaml (and, with --record, a replay).
-  run      the whole mission (2.i): explore, find the tables and the target table, move the
-           easy table's objects onto it (--tables all: the packed table's too, 2.ii); writes
-           the same files and tables.png.
+  run      the whole mission (2.i, 2.ii): explore, find the tables and the target table, move
+           both source tables' objects onto it (--tables easy: the easy table's alone, 2.i);
+           writes the same files and tables.png.
   manipulate  the mission from a map saved by `explore` (--map DIR): tables and objects only.
   houses   writes random scenario files that follow the course's assumptions, with pictures.
   sweep    runs every combination of scenarios, seeds and localisations as tasks on Ray;
