@@ -325,3 +325,61 @@ def test_a_docked_pose_for_a_packed_grasp_keeps_clear_of_the_table_as_the_disc_i
                        S.min_clearance_m) is None
     pose, staging = packed.docked_for(grid, passable, TABLE_XY, option, S.staging_m, S.min_clearance_m)
     assert pose[1] > TABLE_XY[1] + 0.23 + 0.4 and abs(math.remainder(pose[2], math.pi)) < 1e-9  # north, side-on
+
+
+class BothTablesBench(PackedBench):
+    """PackedBench with an easy table too (table 2, standing where the packed one does on the
+    synthetic map) and one easy object on it, ahead of the packed table's objects."""
+
+    def __init__(self):
+        super().__init__()
+        m = self.m
+        m.tables.append(SimpleNamespace(center_xy=TABLE_XY))
+        easy = ObjectEstimate(np.array([*(TABLE_XY + [0.3, 0.0]), 0.215]), 0.06, (0.05, 0.05), "cylinder", 0.0, 100)
+        m.objects = [easy] + m.objects
+        m.objects_seen = list(m.objects)
+        m._packed_present = {i + 1 for i in m._packed_present}
+        m._packed_first = 1
+        self.names = ("easy",) + self.names
+
+
+def test_a_trip_starts_at_the_easy_table_while_it_has_objects_and_their_platform_full_goes_to_the_packed_one():
+    bench = BothTablesBench()
+    m = bench.m
+    m.easy = 2
+    # After a trip, the platform empty: the easy table's object is fetched first.
+    assert bench.tick() == "fetch"
+    assert m.source == 2 and m._object == 0 and bench.mission.goal.kind == "pose"
+    assert any("back to the easy table" in message for _, message in m.log)
+    # The platform full (three staged), the hand stays free for the packed table's next object:
+    # on to it, modelled already, with no new model.
+    bench = BothTablesBench()
+    m = bench.m
+    m.easy = m.source = 2
+    m.staged = {0: 101, 1: 102, 2: 103}
+    assert m._choose_object(0.0, Readings(bench.pose, np.zeros(9), bench.grid, bench.planner, grasp=bench.arm),
+                            bench.tools) is None
+    assert bench.tick() == "fetch" and m.source == m.packed == 0
+    assert bench.tick() == "fetch"
+    assert bench.names[m._object] == "purpleRectangle" and m.packed_models == 1
+    # Nothing staged and no packed object left: the easy table's object goes in hand as before.
+    bench = BothTablesBench()
+    m = bench.m
+    m.easy = m.source = 2
+    for i in range(1, len(m.objects)):
+        m.objects[i] = None
+    m._packed_present = set()
+    m.staged = {0: 101, 1: 102, 2: 103}
+    bench.tick()
+    assert m.source == 2 and m._object == 0
+
+
+def test_on_the_easy_table_with_the_packed_table_not_yet_modelled_a_full_platform_leads_there():
+    bench = BothTablesBench()
+    m = bench.m
+    m.source, m.packed_models, m._packed_first = 2, 0, None
+    m.objects = m.objects[:1]
+    m._packed_present = set()
+    m.staged = {0: 101, 1: 102, 2: 103}
+    assert bench.tick() == "model_table"
+    assert m.source == m.packed == 0 and m.easy == 2

@@ -28,7 +28,11 @@ The phases, in order (transitions.py has the table):
   opening, lift, carry pose); a miss goes back to fetch and tries again;
 - stage: while a platform slot is free and another object is left to fetch, the object in
   hand goes into a slot (the grasp controller's stage) while the base drives on to the next
-  one: a trip carries up to four objects, three on the platform and one in hand;
+  one: a trip carries up to four objects, three on the platform and one in hand. With both
+  tables, the packed table still to visit, the easy table's objects only ride on the platform
+  (its hand stays free for the packed table's next object, which may go in hand only), and
+  a trip starts at the easy table while it has objects left; from there, the platform full
+  or the easy table done, on to the packed table (its fetch goes on from its last model);
 - carry: to a base pose beside the target table for the next free place spot (the place plan,
   mission/place_plan.py, made at the first carry; a spot whose base pose turns out unreachable
   is passed over);
@@ -178,6 +182,8 @@ class Manipulation:
         self._failed_options = {}  # object index -> options the grasp controller refused
         self._remodel = False     # model it again before the next pick
         self._stale = False       # picks were made since the last model
+        self.easy = None          # the easy table's index, once the packed table is the source
+        self._packed_first = None  # the index of the packed table's first object (its first model)
 
     # -- helpers --------------------------------------------------------------------------
 
@@ -360,16 +366,34 @@ class Manipulation:
     # -- fetch ----------------------------------------------------------------------------
 
     def fetch(self, t, r, tools, mission):
-        if self.source is not None and self.source == self.packed:
-            return packed.fetch(self, t, r, tools, mission)
         s = tools.settings
+        if self.source is not None and self.source == self.packed:
+            if (self._step is None and self.easy is not None and not self.staged and self._easy_left(s)
+                    and not self._nothing_more(t, s)):
+                # A trip starts at the easy table while it has objects: they ride on the
+                # platform to the packed table, whose next object goes in hand (packed_pending).
+                self.source = self.easy
+                self._option = None
+                self._note(t, f"back to the easy table {self.easy} for its {len(self._easy_left(s))} objects left")
+            else:
+                return packed.fetch(self, t, r, tools, mission)
         if self._step is None:
             choice = self._choose_object(t, r, tools)
             if choice is None:
+                if self.packed_models > 0:
+                    # Modelled already: its fetch goes on from its last model (and unloads the
+                    # platform, or ends, when nothing is left there).
+                    self.source = self.packed
+                    self._note(t, f"on to the packed table {self.packed} with {len(self.staged)} objects staged")
+                    return None
                 if self.staged:  # on to the packed table with them if it comes next (_free_slot)
+                    if packed.comes_next(self, s):
+                        self.easy = self.source
                     return "next_table" if packed.next_table(self, t, r, tools) else "unload"
                 if not self._arm_rested(r):
                     return None  # the arm's last motion first
+                if packed.comes_next(self, s):
+                    self.easy = self.source
                 return "next_table" if packed.next_table(self, t, r, tools) else "nothing_left"
             self._object, (base, staging) = choice
             self._step = self._go(mission, base, staging)
@@ -393,7 +417,14 @@ class Manipulation:
         table = self.tables[self.source]
         if self._nothing_more(t, s, besides):
             return None
-        left = [i for i in self._left(s) if i != besides]
+        left = [i for i in self._easy_left(s) if i != besides]
+        slots = len(ym.PLATFORM_SLOTS_B) - len(self.left_on_platform)
+        if left and self._packed_pending(s) and len(self.staged) + (besides is not None) >= slots:
+            # The platform full and the packed table still to visit: the hand stays free for
+            # its next object (house_diagonal: its short lying box, its tilted box and its long
+            # lying box go in hand only, each on a trip of its own; the easy table's objects
+            # share those trips on the platform).
+            return None
         passable = passable_floor(r.grid)
         for i in sorted(left, key=lambda i: np.linalg.norm(self.objects[i].center_xyz[:2] - r.pose[:2])):
             obj = self.objects[i]
@@ -420,6 +451,18 @@ class Manipulation:
             for i in left:
                 self._give_up(i, "no place spot left on the target table")
         return True
+
+    def _easy_left(self, s) -> list[int]:
+        """The easy table's objects still to fetch (`_left`, the packed table's objects aside)."""
+        return [i for i in self._left(s) if self._packed_first is None or i < self._packed_first]
+
+    def _packed_pending(self, s) -> bool:
+        """Whether the packed table is still to visit: it comes next, or its last model holds
+        objects still to fetch."""
+        if packed.comes_next(self, s) and self.packed_models == 0:
+            return True
+        return self.packed is not None and self._packed_first is not None and any(
+            i >= self._packed_first for i in self._left(s))
 
     def _left(self, s) -> list[int]:
         """The objects still to fetch: not placed, not given up, not on the platform."""
@@ -504,8 +547,9 @@ class Manipulation:
     def _free_slot(self, tools):
         """The slot the object in hand goes into, or None to carry it now: the platform is in
         use, a slot is free, the object fits one, and another object is left to fetch (within
-        max_objects): on this table, or the packed table's when it comes next (the easy
-        table's last objects ride there on the platform, and on with the first of its own).
+        max_objects): on this table, or the packed table's while it is still to visit
+        (`_packed_pending`: the easy table's objects ride there on the platform, and on with
+        the first of its own).
         Of the packed table's objects only those `packed.stageable` (upright, taken with the
         side grasp on their centre), while another has a grasp option left
         (`packed.pickable_left`)."""
@@ -519,7 +563,8 @@ class Manipulation:
         if self.source == self.packed:
             others = packed.pickable_left(self, tools, self._object)
         else:
-            others = [i for i in self._left(s) if i != self._object] or ([self.packed] if packed.comes_next(self, s) else [])
+            others = [i for i in self._easy_left(s) if i != self._object] or (
+                [self.packed] if self._packed_pending(s) else [])
         room = s.max_objects is None or self.placed + len(self.staged) + 1 < s.max_objects
         return free[0] if free and others and room else None
 

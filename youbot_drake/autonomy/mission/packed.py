@@ -167,6 +167,7 @@ def _build_model(m, t):
     m._stale = False
     m.packed_models += 1
     if m.packed_models == 1:
+        m._packed_first = len(m.objects)
         m._packed_present = set(range(len(m.objects), len(m.objects) + len(current)))
         m.objects.extend(current)
         m.objects_seen.extend(current)
