@@ -488,15 +488,28 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _terminate(signum, frame):
-    raise Terminated()
+# The signals received during the run, in order. A signal's exception raised while pybind11
+# converts a call's arguments is taken for a failed conversion and comes out as a TypeError
+# (seen on a loaded machine: SIGTERM during FixValue); main() knows it was the signal by this.
+_received: list[int] = []
+
+
+def _on_signal(signum, frame):
+    _received.append(signum)
+    raise KeyboardInterrupt() if signum == signal.SIGINT else Terminated()
 
 
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
-    previous = signal.signal(signal.SIGTERM, _terminate)
+    _received.clear()
+    previous = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        metrics = args.run(args)
+        try:
+            metrics = args.run(args)
+        except Exception:
+            if not _received:
+                raise
+            raise (KeyboardInterrupt() if _received[0] == signal.SIGINT else Terminated()) from None
     except (ScenarioError, UsageError, OutputError) as e:
         print(f"youbot-drake {args.command}: error: {e}", file=sys.stderr)
         return EXIT_USAGE
@@ -507,7 +520,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"youbot-drake {args.command}: terminated (SIGTERM); nothing written", file=sys.stderr)
         return EXIT_TERMINATED
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
     if metrics.get("interrupted"):
         return EXIT_INTERRUPTED
     if metrics.get("failure") or not metrics.get("finished", True):
