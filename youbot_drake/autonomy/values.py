@@ -5,10 +5,20 @@ planner's and grasp controller's states hold many small values (object estimates
 sightings, place spots, steps). A value that never changes in place need not be copied: its
 `__deepcopy__` returns itself (`Shared`), and the arrays it holds are read-only copies
 (`read_only`), or its own arrays made read-only (`frozen`), so that a write in place fails
-loudly instead of changing every copy.
+loudly instead of changing every copy. An object that changes by binding new values, never
+writing its arrays in place, is copied sharing its attributes (`shallow_copy`).
 """
 
 import numpy as np
+
+
+def shallow_copy(value):
+    """A new object of value's type whose attributes are value's own (what copy.copy gives a
+    plain object, without its __reduce_ex__ walk: about 5 us, against well under 1): the start
+    of a `__deepcopy__` that shares what its object never writes in place."""
+    twin = object.__new__(type(value))
+    twin.__dict__.update(value.__dict__)
+    return twin
 
 
 def frozen(array: np.ndarray) -> np.ndarray:

@@ -63,6 +63,7 @@ from scipy.special import log_ndtr
 from youbot_drake.autonomy.estimation.trilateration import (
     circle_intersections, horizontal_ranges, predicted_ranges, trilaterate,
 )
+from youbot_drake.autonomy.values import shallow_copy
 from youbot_drake.youbot_model import BASE_HEIGHT_M
 from youbot_drake.planar import relative, wrap_angle  # wrap_angle: also this module's API
 
@@ -174,8 +175,7 @@ class ParticleFilter:
         write in place fails instead of changing both), and moves the generator's state into
         a new generator (~20 us, where deepcopy's pickle of the generator took ~55 us). The
         settings are shared: the filter never changes them."""
-        twin = object.__new__(type(self))
-        twin.__dict__.update(self.__dict__)
+        twin = shallow_copy(self)
         for value in self.__dict__.values():
             if isinstance(value, np.ndarray):
                 value.flags.writeable = False

@@ -54,6 +54,7 @@ from youbot_drake.autonomy.estimation.slam_graph import Edge, optimize
 from youbot_drake.autonomy.estimation.slam_matching import MatchSettings, PooledField, match, refine
 from youbot_drake.autonomy.mapping.mapper import sensor_pose
 from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
+from youbot_drake.autonomy.values import shallow_copy
 from youbot_drake.planar import compose, relative
 
 # The course's house is 15 x 15 m; centred on a start anywhere in it, the map must reach 15 m
@@ -173,8 +174,7 @@ class Slam:
     # Drake copies abstract state at every unrestricted update: the copy shares what is never
     # written in place (tuples of keyframes and edges, the field), and the grid copies on write.
     def __deepcopy__(self, memo):
-        twin = object.__new__(type(self))
-        twin.__dict__.update(self.__dict__)
+        twin = shallow_copy(self)
         twin.pose = self.pose.copy()
         twin.last_odometry = None if self.last_odometry is None else self.last_odometry.copy()
         twin.grid = self.grid.__deepcopy__(memo)

@@ -22,6 +22,7 @@ import numpy as np
 
 from youbot_drake.autonomy.mapping import costmap as _costmap
 from youbot_drake.autonomy.mapping.costmap import SOFT_COST_DECAY_M, SOFT_COST_WEIGHT  # noqa: F401 (API)
+from youbot_drake.autonomy.values import shallow_copy
 
 # Rays are sampled at this step, in cells (the brief: at most half a cell).
 RAY_STEP_CELLS = 0.5
@@ -119,8 +120,7 @@ class OccupancyGrid:
     # took two thirds of the copy's time). Measured: two whole copies, 93 us a tick, against
     # one array copy.
     def __deepcopy__(self, memo):
-        twin = object.__new__(type(self))
-        twin.__dict__.update(self.__dict__)
+        twin = shallow_copy(self)
         self._shared = twin._shared = True
         return twin
 

@@ -33,6 +33,7 @@ from youbot_drake.autonomy.manipulation.grasp_controller import GraspRequest, Gr
 from youbot_drake.autonomy.mission.steps import CameraCommand
 from youbot_drake.autonomy.mission.transitions import FINAL_PHASES, INITIAL_PHASE, next_phase
 from youbot_drake.autonomy.planning.planner import PlannerGoal, PlannerStatus
+from youbot_drake.autonomy.values import shallow_copy
 
 MANIPULATION_PHASES = ("find_tables", "inspect_tables", "model_table", "fetch", "pick", "stage", "carry", "place",
                        "unstage")
@@ -102,7 +103,7 @@ class Mission:
             elif name == "history":
                 setattr(twin, name, list(value))
             elif name == "camera":
-                setattr(twin, name, _one_level(value))
+                setattr(twin, name, shallow_copy(value))
             else:
                 _seed_flat_lists(value, memo)
                 setattr(twin, name, copy.deepcopy(value, memo))
@@ -171,13 +172,6 @@ class Mission:
 
 _ATOMS = (str, int, float, bool, type(None))
 _ATOM_TYPES = set(_ATOMS)
-
-
-def _one_level(value):
-    """A copy of an object of numbers (a dataclass): its attributes shared (copy.copy took 5 us)."""
-    twin = object.__new__(type(value))
-    twin.__dict__.update(vars(value))
-    return twin
 
 
 def _is_flat(items: list) -> bool:

@@ -31,7 +31,7 @@ from youbot_drake.autonomy.planning.goto import GoToSettings, hold
 from youbot_drake.autonomy.planning.grid_planner import Blacklist, ExplorationSettings, next_goal
 from youbot_drake.autonomy.planning.smoothing import roomy_cells, smooth_path, waypoints_to_world
 from youbot_drake.autonomy.planning.viewpoints import in_view
-from youbot_drake.autonomy.values import frozen
+from youbot_drake.autonomy.values import frozen, shallow_copy
 from youbot_drake.youbot_model import BASE_MAX_RIM_SPEED_M_S
 
 
@@ -100,8 +100,7 @@ class Explorer:
     # place (every change binds a new array, made read-only so that a write in place fails),
     # and has its own blacklist (which binds a new array of cells for each cell added).
     def __deepcopy__(self, memo):
-        twin = object.__new__(Explorer)
-        twin.__dict__.update(self.__dict__)
+        twin = shallow_copy(self)
         twin.blacklist = copy.copy(self.blacklist)
         return twin
 

@@ -16,6 +16,7 @@ from youbot_drake.planar import rotate, wrap_angle
 from youbot_drake.autonomy.planning.follower import FollowerSettings, follow
 from youbot_drake.autonomy.planning.grid_planner import PLANNING_RADIUS_M, cost_to_go, nearest_passable
 from youbot_drake.autonomy.planning.smoothing import roomy_cells, smooth_path, waypoints_to_world
+from youbot_drake.autonomy.values import shallow_copy
 
 
 @dc.dataclass(frozen=True)
@@ -59,9 +60,7 @@ class GoTo:
     # Drake deep-copies the diagram's abstract state several times a control period: a copy
     # shares the arrays, which are never written in place (a new route binds a new array).
     def __deepcopy__(self, memo):
-        twin = object.__new__(GoTo)
-        twin.__dict__.update(self.__dict__)
-        return twin
+        return shallow_copy(self)
 
     def step(self, grid, pose, t: float, s: GoToSettings = GoToSettings()):
         pose = np.asarray(pose, dtype=float)

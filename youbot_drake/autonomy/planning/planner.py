@@ -32,7 +32,7 @@ from youbot_drake import ticks
 from youbot_drake.autonomy.planning.explore import Explorer, ExploreSettings
 from youbot_drake.autonomy.planning.goto import GoTo, GoToSettings
 from youbot_drake.autonomy.planning.wander import WanderSettings, wander
-from youbot_drake.autonomy.values import Shared, read_only
+from youbot_drake.autonomy.values import Shared, read_only, shallow_copy
 
 GOAL_KINDS = ("stop", "wander", "explore", "pose")
 FINAL_STATES = ("arrived", "unreachable", "explored")
@@ -103,8 +103,7 @@ class Navigation:
     # control period): the goal is frozen and shared, the explorer and the goto copy themselves
     # cheaply (sharing the arrays they never write in place).
     def __deepcopy__(self, memo):
-        twin = object.__new__(Navigation)
-        twin.__dict__.update(self.__dict__)
+        twin = shallow_copy(self)
         twin.explorer = None if self.explorer is None else self.explorer.__deepcopy__(memo)
         twin.goto = None if self.goto is None else self.goto.__deepcopy__(memo)
         return twin
