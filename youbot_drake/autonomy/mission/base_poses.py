@@ -164,13 +164,13 @@ def docked_pose(grid, passable, table_xy, object_xy, approach_yaws, staging_m: f
 
 
 def docked_reaching_back(grid, passable, table_xy, object_xy, approach_yaw: float, staging_m: float,
-                         min_clearance_m: float, reach_m: float):
+                         min_clearance_m: float, reach_m: float, surroundings=None):
     """A base pose (x, y, yaw) beside the table from which the arm reaches object_xy back over
     the chassis' rear along `approach_yaw`, its J0 axis `reach_m` from it
-    (base_placement.base_pose_reaching_back), and its staging point (see `docking`), the
-    chassis kept `min_clearance_m` from the table as the disc it is and from the map's other
-    cells (`Surroundings`: the rim's cells would take up the few cm this pose leaves); None if
-    none is clear."""
+    (base_placement.base_pose_reaching_back), and its staging point (see `docking`: its
+    docking line, the pose included, keeps the chassis `min_clearance_m` from the table as the
+    disc it is and from the map's other cells, `surroundings` or `Surroundings.beside`: the
+    rim's cells would take up the few cm this pose leaves); None if none is clear."""
     try:
         base = base_placement.base_pose_reaching_back(table_xy, object_xy, approach_yaw, reach_m,
                                                       table_radius_m=TABLE_DIAMETER_M / 2,
@@ -178,10 +178,8 @@ def docked_reaching_back(grid, passable, table_xy, object_xy, approach_yaw: floa
     except ValueError:
         return None
     pose = base.as_array()
-    surroundings = Surroundings.beside(grid, table_xy)
-    if surroundings.clearance_m(pose) < min_clearance_m:
-        return None
-    staging = docking(grid, passable, pose, table_xy, staging_m, min_clearance_m, surroundings)
+    staging = docking(grid, passable, pose, table_xy, staging_m, min_clearance_m,
+                      surroundings or Surroundings.beside(grid, table_xy))
     return None if staging is None else (pose, staging)
 
 

@@ -387,13 +387,9 @@ class Manipulation:
                     self._note(t, f"on to the packed table {self.packed} with {len(self.staged)} objects staged")
                     return None
                 if self.staged:  # on to the packed table with them if it comes next (_free_slot)
-                    if packed.comes_next(self, s):
-                        self.easy = self.source
                     return "next_table" if packed.next_table(self, t, r, tools) else "unload"
                 if not self._arm_rested(r):
                     return None  # the arm's last motion first
-                if packed.comes_next(self, s):
-                    self.easy = self.source
                 return "next_table" if packed.next_table(self, t, r, tools) else "nothing_left"
             self._object, (base, staging) = choice
             self._step = self._go(mission, base, staging)

@@ -3,8 +3,9 @@ table's objects, those of the table whose objects stand packed together.
 
 The steps, on the manipulation phases' memory (`Manipulation`, mission/manipulate.py, which
 calls in here where the source is the packed table):
-- next_table: once the easy table is done, the packed table becomes the source: view poses
-  evenly round it (`base_poses.model_view_poses`), the first on the robot's side;
+- next_table: once the easy table is done or the platform full, the packed table becomes the
+  source (the easy table's index kept, for trips back to it): view poses evenly round it
+  (`base_poses.model_view_poses`), the first on the robot's side;
 - model_table: a Look from each, keeping each point's colour and where the camera stood, and
   the points segmented into objects with their full poses (perception.segmentation: touching
   objects fall apart by colour and geometry; boxes upright, lying or tilted). Modelled again
@@ -97,11 +98,11 @@ def docked_for(grid, passable, table_xy, option, staging_m: float, min_clearance
                        surroundings=surroundings or Surroundings.beside(grid, table_xy))
 
 
-def docked_back_for(grid, passable, table_xy, option, staging_m: float, min_clearance_m: float):
+def docked_back_for(grid, passable, table_xy, option, staging_m: float, min_clearance_m: float, surroundings=None):
     """The same for an option the base stands for reaching back over its rear, at the kind's
     back reach (base_poses.docked_reaching_back); None if none is clear."""
     return docked_reaching_back(grid, passable, table_xy, option.target_W[:2], option.approach_yaw_rad, staging_m,
-                                min_clearance_m, GRASP_KINDS[option.kind][0].back_reach_m)
+                                min_clearance_m, GRASP_KINDS[option.kind][0].back_reach_m, surroundings)
 
 
 def describe(m, i: int) -> str:
@@ -117,7 +118,7 @@ def comes_next(m, s) -> bool:
 
 def next_table(m, t, r, tools) -> bool:
     """Whether the packed table comes next (`comes_next`); if so it becomes the source, with
-    its view poses planned."""
+    its view poses planned, and the source before it is kept as the easy table (`m.easy`)."""
     s = tools.settings
     if not comes_next(m, s):
         return False
@@ -126,7 +127,7 @@ def next_table(m, t, r, tools) -> bool:
     if not views:
         m._note(t, f"packed table {m.packed}: no view point reachable: its objects stay there")
         return False
-    m.source = m.packed
+    m.easy, m.source = m.source, m.packed
     m._views = views
     m._packed_points = None
     m._option = None
@@ -285,7 +286,8 @@ def _choose(m, t, r, tools):
     for i, e, option in back:
         if option in m._failed_options.get(i, []):
             continue
-        docked = docked_back_for(r.grid, passable, table.center_xy, option, s.staging_m, s.back_min_clearance_m)
+        docked = docked_back_for(r.grid, passable, table.center_xy, option, s.staging_m, s.back_min_clearance_m,
+                                 surroundings)
         if docked is not None:
             m._note(t, f"object {describe(m, i)}: the base reaches back over its rear for its "
                        f"{option.kind} grasp from {math.degrees(option.approach_yaw_rad):.0f} deg")
