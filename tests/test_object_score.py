@@ -100,3 +100,25 @@ def test_the_mission_record_names_each_object_and_every_failed_grasp(house, scen
     assert out["greenRectangle"]["mission"]["left_because"] == "3 grasps missed"
     assert len(out["greenRectangle"]["mission"]["grasp_failures"]) == 3
     assert "mission" not in out["yellowRectangle"]  # never seen by the mission
+
+
+def test_an_object_seen_twice_keeps_the_record_of_the_estimate_the_mission_placed(house, scene):
+    """A phantom near a placed object (a part of it taken for another object, left once the
+    real one was placed) does not overwrite the object's record, whichever came later or
+    nearer; it counts as a ghost."""
+    plant, context, start = scene
+    red = np.array(by_name(house, "redRectangle").xyz_m)
+    for order in ((0, 1), (1, 0)):  # (the real one's index, the phantom's)
+        out = object_outcomes(plant, context, house, start)
+        real = SimpleNamespace(center_xyz=red + [0.02, 0.0, 0.0])
+        phantom = SimpleNamespace(center_xyz=red + [0.005, 0.0, 0.0])
+        r, p = order
+        seen = [real, phantom] if r == 0 else [phantom, real]
+        manipulation = SimpleNamespace(objects_seen=seen, attempts={r: 1}, put_back=[],
+                                       given_up={r: "placed", p: "no free grasp"},
+                                       grasp_failures=[(5.0, p, "missed: fingers at 3.0 mm: missed")])
+        record = mission_record(manipulation, out, start)
+        assert out["redRectangle"]["mission"] == {"index": r, "grasp_attempts": 1, "grasp_failures": [],
+                                                  "left_because": "placed"}
+        assert record["objects_unmatched"] == 1
+        assert record["grasp_failures"] == [[5.0, "redRectangle", p, "missed: fingers at 3.0 mm: missed"]]

@@ -88,23 +88,29 @@ def manipulation_score(outcomes: dict, scenario, source_role="easy") -> dict:
 def mission_record(manipulation, outcomes: dict, start_poses: dict) -> dict:
     """What the mission did with each object, beside where it ended: each of the mission's
     objects (`manipulation.objects_seen`, by index) is matched to the scenario object that
-    started nearest it (within SAME_OBJECT_M), and `outcomes[name]["mission"]` gets its index,
+    started nearest it (within SAME_OBJECT_M). An object may have several estimates near it
+    (a phantom: a part of it taken for another object); its record is the one the mission
+    dealt with (`_dealt_with_first`). `outcomes[name]["mission"]` gets that estimate's index,
     grasp attempts, the reasons of its failed grasps and why the mission left it ("placed",
     "knocked over", ...; None if it never did). Returns "grasp_failures" ([t, object name or
-    None, index, why] for every grasp that did not hold), "objects_put_back" and
-    "objects_unmatched" (estimates near no object: ghosts of perception)."""
+    None, index, why] for every grasp that did not hold: named by the object its estimate was
+    near, whichever), "objects_put_back" and "objects_unmatched" (ghosts of perception:
+    estimates near no object, and the other estimates of an object)."""
     m = manipulation
     names = list(start_poses)
     starts = np.array([start_poses[n].translation()[:2] for n in names]).reshape(-1, 2)
-    name_of = {}
+    near = {}  # estimate index -> (the object's name, how far from its start)
     for i, estimate in enumerate(m.objects_seen):
         if len(starts) == 0:
             break
         d = np.linalg.norm(starts - np.asarray(estimate.center_xyz[:2]), axis=1)
         if d.min() < SAME_OBJECT_M:
-            name_of[i] = names[int(np.argmin(d))]
-    failures = [[float(t), name_of.get(i), int(i), why] for t, i, why in m.grasp_failures]
-    for i, name in name_of.items():
+            near[i] = names[int(np.argmin(d))], float(d.min())
+    chosen = {}  # object name -> the index of its record
+    for i in sorted(near, key=lambda i: _dealt_with_first(m, i, near[i][1])):
+        chosen.setdefault(near[i][0], i)
+    failures = [[float(t), near.get(i, (None,))[0], int(i), why] for t, i, why in m.grasp_failures]
+    for name, i in chosen.items():
         outcomes[name]["mission"] = {
             "index": i,
             "grasp_attempts": int(m.attempts.get(i, 0)),
@@ -112,4 +118,10 @@ def mission_record(manipulation, outcomes: dict, start_poses: dict) -> dict:
             "left_because": m.given_up.get(i),
         }
     return {"grasp_failures": failures, "objects_put_back": len(m.put_back),
-            "objects_unmatched": len(m.objects_seen) - len(name_of)}
+            "objects_unmatched": len(m.objects_seen) - len(chosen)}
+
+
+def _dealt_with_first(m, i: int, distance_m: float) -> tuple:
+    """The order in which an object's estimates speak for it: placed, then grasped at (the more
+    attempts the sooner), then left for a reason, then the nearest to its start."""
+    return (m.given_up.get(i) != "placed", -m.attempts.get(i, 0), m.given_up.get(i) is None, distance_m)
