@@ -24,12 +24,13 @@ class MotionTiming:
     """How fast the planned motions go. A joint-space move lasts its largest joint travel over
     `joint_speed_rad_s` (its mean speed; a cubic peaks at 1.5 times that, 1.5 rad/s, under
     the arm's 1.57 rad/s), a straight line its length over `line_speed_m_s`; never shorter
-    than `min_duration_s`. Straight lines are solved by IK every `sample_s`."""
+    than `min_duration_s`. Straight lines are solved by IK every `sample_m` along them."""
 
     joint_speed_rad_s: float = 1.0
-    line_speed_m_s: float = 0.06
+    line_speed_m_s: float = 0.10
     min_duration_s: float = 0.5
-    sample_s: float = 0.1
+    # 6 mm: each IK seeded from the last one lands within its tolerance (1 mm) of the line.
+    sample_m: float = 0.006
 
 
 class PlanFailure(IkFailure):
@@ -96,7 +97,7 @@ def tip_line(kin: YoubotKinematics, p0_B, p1_B, approach_B, fingers_B, q0, timin
     p0_B, p1_B = np.asarray(p0_B, dtype=float), np.asarray(p1_B, dtype=float)
     length = float(np.linalg.norm(p1_B - p0_B))
     duration = max(timing.min_duration_s, length / timing.line_speed_m_s)
-    n = max(2, int(round(duration / timing.sample_s)))
+    n = max(2, int(round(length / timing.sample_m)))
     q = np.asarray(q0, dtype=float)
     samples = [q]
     for k in range(1, n + 1):
