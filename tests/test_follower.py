@@ -7,7 +7,7 @@ import pytest
 
 from youbot_drake.station.driver import body_twist, next_wheel_speeds
 from youbot_drake.autonomy.planning.explore import ExploreSettings
-from youbot_drake.autonomy.planning.follower import FollowerSettings, follow
+from youbot_drake.autonomy.planning.follower import AT_RIM_CAP, FollowerSettings, follow
 from youbot_drake.youbot_model import BASE_LEVER_M, BASE_MAX_RIM_SPEED_M_S
 
 
@@ -78,3 +78,16 @@ def test_the_turn_takes_its_share_of_the_wheels_rim_speed_first():
     # a translation 0.3 rad off the body's axis.
     twist, _ = follow(path, (0.0, 0.0, 0.3), fast)
     assert np.hypot(twist[0], twist[1]) == pytest.approx((0.6 - 0.386 * 0.5) / (math.cos(0.3) + math.sin(0.3)), rel=0.02)
+
+
+def test_with_a_final_yaw_it_turns_to_that_and_keeps_its_speed_whichever_way_it_faces():
+    """GoTo's last stretch: facing across the way (90 deg off), it holds that yaw and drives
+    sideways at the rim cap; facing the way is what slows it without one (the lidar's view)."""
+    path = np.array([[0.0, 0.0], [3.0, 0.0]])
+    across = (0.0, 0.0, math.pi / 2)
+    held, _ = follow(path, across, AT_RIM_CAP, final_yaw=math.pi / 2)
+    assert held == pytest.approx([0.0, -BASE_MAX_RIM_SPEED_M_S, 0.0], abs=1e-9)
+    facing_the_way, _ = follow(path, across, AT_RIM_CAP)
+    assert np.hypot(*facing_the_way[:2]) < 0.5 * BASE_MAX_RIM_SPEED_M_S
+    turning, _ = follow(path, (0.0, 0.0, 0.0), AT_RIM_CAP, final_yaw=math.pi / 2)
+    assert turning[2] == pytest.approx(AT_RIM_CAP.max_yaw_rate_rad_s)

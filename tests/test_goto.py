@@ -57,3 +57,21 @@ def test_a_sweep_covers_the_width_asked_for_with_overlapping_shots():
     assert yaws[0] - math.pi / 24 <= 0.2 - math.radians(24) + 1e-9
     assert yaws[-1] + math.pi / 24 >= 0.2 + math.radians(24) - 1e-9
     assert np.all(np.diff(yaws) < math.pi / 12)
+
+
+def test_it_turns_to_the_docked_yaw_on_the_last_metre_of_its_route():
+    """Side-on to the table at the end, the route's last metre makes the turn (the route clears
+    the disc the chassis sweeps as it turns): at the staging point little is left to turn on
+    the spot. Without turn_on_the_way_m it arrives 22 deg off (facing the way it came)."""
+    grid = room_with_table()
+    goal = np.array([1.0, -0.78, 0.0])
+    left = {}
+    for turn_m in (GoToSettings().turn_on_the_way_m, 0.0):
+        goto, pose, k = GoTo(goal, staging_xy=[1.0, -1.1]), np.array([-2.0, 1.5, 2.0]), 0
+        while goto.stage in ("undock", "route") and k < 2400:
+            twist, status = goto.step(grid, pose, k * 0.05, GoToSettings(turn_on_the_way_m=turn_m))
+            assert status is None
+            pose = pose + 0.05 * np.array([*rotate(twist[:2], pose[2]), twist[2]])
+            k += 1
+        left[turn_m] = abs(wrap_angle(pose[2] - goal[2]))
+    assert left[GoToSettings().turn_on_the_way_m] < math.radians(2) < math.radians(15) < left[0.0]

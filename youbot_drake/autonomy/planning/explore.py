@@ -25,29 +25,23 @@ import math
 import numpy as np
 
 from youbot_drake.autonomy.mapping.mapper import sensor_pose
-from youbot_drake.autonomy.planning.follower import FollowerSettings, follow
+from youbot_drake.autonomy.planning.follower import AT_RIM_CAP, FollowerSettings, follow
 from youbot_drake.autonomy.planning.frontiers import frontier_mask
 from youbot_drake.autonomy.planning.goto import GoToSettings, hold
 from youbot_drake.autonomy.planning.grid_planner import Blacklist, ExplorationSettings, next_goal
 from youbot_drake.autonomy.planning.smoothing import roomy_cells, smooth_path, waypoints_to_world
 from youbot_drake.autonomy.planning.viewpoints import in_view
 from youbot_drake.autonomy.values import frozen, shallow_copy
-from youbot_drake.youbot_model import BASE_MAX_RIM_SPEED_M_S
 
 
-# Sliding out from too near a wall: slowly, as a docking move.
-ESCAPE = GoToSettings()
+# Sliding out from too near a wall: slowly (the wall is near and the lidar may not see it).
+ESCAPE = GoToSettings(dock_speed_m_s=0.12)
 
 
 @dc.dataclass
 class ExploreSettings:
     planner: ExplorationSettings = dc.field(default_factory=ExplorationSettings)
-    # At the rim speed cap while the way ahead is within 45 deg of the heading: the base is
-    # omnidirectional and the lidar sees 120 deg to either side, so it turns while it drives,
-    # aiming 1 m down the path.
-    follower: FollowerSettings = dc.field(default_factory=lambda: FollowerSettings(
-        max_speed_m_s=BASE_MAX_RIM_SPEED_M_S, heading_lookahead_m=1.0, full_speed_heading_rad=math.radians(45),
-        blind_heading_rad=math.radians(110)))
+    follower: FollowerSettings = AT_RIM_CAP
     # Replan this often (s): the map grows as the robot drives, and frontiers close.
     replan_period_s: float = 1.0
     # A frontier cell is in view (done) within this range of the lidar (m; it sees 5 m, but far

@@ -35,6 +35,15 @@ class FollowerSettings:
     blind_heading_rad: float = math.radians(100)
 
 
+# At the rim speed cap while the way ahead is within 45 deg of the heading: the base is
+# omnidirectional and the lidar sees 120 deg to either side, so it turns while it drives,
+# aiming 1 m down the path. How exploration and the mission's drives follow their paths (the
+# wheels' acceleration cap is the same at any top speed: objects held or staged on the
+# platform feel no more than at a lower one).
+AT_RIM_CAP = FollowerSettings(max_speed_m_s=BASE_MAX_RIM_SPEED_M_S, heading_lookahead_m=1.0,
+                              full_speed_heading_rad=math.radians(45), blind_heading_rad=math.radians(110))
+
+
 def _closest_arclength(path: np.ndarray, xy: np.ndarray) -> tuple[float, np.ndarray]:
     """Arc length along the polyline of its point nearest xy, and the segment lengths."""
     a, b = path[:-1], path[1:]
@@ -54,10 +63,12 @@ def point_at(path: np.ndarray, s: float, lengths: np.ndarray) -> np.ndarray:
     return path[i] + t * (path[i + 1] - path[i])
 
 
-def follow(path_xy, pose, settings: FollowerSettings = FollowerSettings()):
+def follow(path_xy, pose, settings: FollowerSettings = FollowerSettings(), final_yaw: float | None = None):
     """The body twist that takes the base along path_xy from pose (x, y, yaw).
 
     Returns (twist, arrived): arrived when the base is within goal_tolerance_m of the end.
+    With `final_yaw` (rad) the base turns to it instead of facing the way, at full speed
+    whichever way it faces: for the last stretch to a pose, whose floor is mapped (GoTo).
     """
     path = np.asarray(path_xy, dtype=float).reshape(-1, 2)
     xy, yaw = np.asarray(pose[:2], dtype=float), float(pose[2])
@@ -76,10 +87,10 @@ def follow(path_xy, pose, settings: FollowerSettings = FollowerSettings()):
         way = goal - xy
     look = aim - xy if np.linalg.norm(aim - xy) > 1e-9 else way
     heading = math.atan2(look[1], look[0])
-    error = float(wrap_angle(heading - yaw))
+    error = float(wrap_angle((heading if final_yaw is None else final_yaw) - yaw))
     yaw_rate = float(np.clip(settings.yaw_gain_per_s * error, -settings.max_yaw_rate_rad_s, settings.max_yaw_rate_rad_s))
     lo, hi = settings.full_speed_heading_rad, settings.blind_heading_rad
-    view = float(np.clip((hi - abs(error)) / (hi - lo), 0.0, 1.0))
+    view = 1.0 if final_yaw is not None else float(np.clip((hi - abs(error)) / (hi - lo), 0.0, 1.0))
     speed = settings.max_speed_m_s * view * min(1.0, to_goal / settings.slow_radius_m)
     speed = max(speed, 0.05 * view)  # creep to the goal rather than stall short of it
     direction = way / np.linalg.norm(way)

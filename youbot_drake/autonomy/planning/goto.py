@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from youbot_drake.planar import rotate, wrap_angle
-from youbot_drake.autonomy.planning.follower import FollowerSettings, follow
+from youbot_drake.autonomy.planning.follower import AT_RIM_CAP, FollowerSettings, follow
 from youbot_drake.autonomy.planning.grid_planner import PLANNING_RADIUS_M, cost_to_go, nearest_passable
 from youbot_drake.autonomy.planning.smoothing import roomy_cells, smooth_path, waypoints_to_world
 from youbot_drake.autonomy.values import shallow_copy
@@ -21,16 +21,20 @@ from youbot_drake.autonomy.values import shallow_copy
 
 @dc.dataclass(frozen=True)
 class GoToSettings:
-    follower: FollowerSettings = dc.field(default_factory=FollowerSettings)
+    follower: FollowerSettings = AT_RIM_CAP
     # The route's clearance (m), as exploration's, and the smoothed route's extra margin.
     robot_radius_m: float = PLANNING_RADIUS_M
     smoothing_margin_m: float = 0.1
     # A staging point off the passable floor is replaced by the nearest passable cell this near.
     staging_search_m: float = 0.4
     replan_period_s: float = 2.0
+    # Within this distance of the staging point (m) the base turns to the goal's yaw as it
+    # drives on: the route keeps it clear of the disc it sweeps as it turns, and it has no
+    # turn left to make on the spot.
+    turn_on_the_way_m: float = 1.0
     # Turning on the spot and docking: proportional gains (1/s), speed caps, tolerances.
     gain_per_s: float = 1.5
-    dock_speed_m_s: float = 0.12
+    dock_speed_m_s: float = 0.2
     max_yaw_rate_rad_s: float = 0.5
     turn_tolerance_rad: float = math.radians(3.0)
     position_tolerance_m: float = 0.008
@@ -83,7 +87,8 @@ class GoTo:
                     self.waypoints = route(grid, pose[:2], self.staging_xy, s)
                     if self.waypoints is None:
                         return np.zeros(3), "unreachable"
-                twist, arrived = follow(self.waypoints, pose, s.follower)
+                near = np.linalg.norm(self.staging_xy - pose[:2]) < s.turn_on_the_way_m
+                twist, arrived = follow(self.waypoints, pose, s.follower, self.goal[2] if near else None)
                 if not arrived:
                     return twist, None
                 self.stage = "turn"
