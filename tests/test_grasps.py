@@ -129,6 +129,16 @@ def test_a_box_wider_than_the_gripper_offers_no_grasp_across_that_side():
     assert grasps.grasp_options(cube, "box", TABLE_TOP_Z) == []
 
 
+def test_a_short_lying_box_fitted_a_few_mm_long_keeps_its_grasp_across_its_length():
+    """Views a few mm out of register run a box's fitted length long (house_diagonal, beacons,
+    seed 0: table 2's 0.06 m lying box at 0.0644 m); the grasp across its length, its one free
+    grasp on table 2, is still offered. One as long as the open gripper is not."""
+    widths = [o.width_m for o in grasps.grasp_options(lying_box([0.0, 0.0], 0.0, 0.0644), "box", TABLE_TOP_Z)]
+    assert widths.count(pytest.approx(0.0644)) == 4  # from either end, side and top
+    assert all(o.width_m == pytest.approx(0.05)
+               for o in grasps.grasp_options(lying_box([0.0, 0.0], 0.0, 0.068), "box", TABLE_TOP_Z))
+
+
 # ---------------------------------------------------------------- blocking and pick order
 
 

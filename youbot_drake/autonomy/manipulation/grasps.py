@@ -53,9 +53,12 @@ PAD_HALF_LENGTH_M = 0.0225
 PAD_HALF_WIDTH_M = 0.0125
 PALM_NEAR_M, PALM_FAR_M = 0.041, 0.081
 PALM_HALF_WIDTH_M, PALM_HALF_THICKNESS_M = 0.05, 0.025
-# Width left between the open pads and the object on each side at the least (m): a 0.06 m box
-# leaves 5 mm in the 0.07 m opening.
-FIT_MARGIN_M = 0.004
+# Width left between the open pads and the object's estimate on each side at the least (m): a
+# 0.06 m box leaves 5 mm in the 0.07 m opening. The estimate of a box's length from views out of
+# register by a few mm runs long: house_diagonal, beacons, seed 0 fitted table 2's 0.06 m lying
+# box at 0.0644 m, and at 4 mm its one free grasp, across its length, was refused (the mission
+# gave up the table's five objects: the others were blocked by it).
+FIT_MARGIN_M = 0.0025
 # Cylinders are offered approaches this far apart (rad), each with the tip closing on the
 # centre and stopped this far short of it (m): the pads (0.045 m along the approach) still
 # close across the widest chord, and stay clear of a neighbour just beyond (house_2022's
