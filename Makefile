@@ -14,7 +14,7 @@ $(VENV)/.installed: pyproject.toml
 
 venv: $(VENV)/.installed
 
-## run: the default mission (2.i, beacons, house_2022), headless; outputs in $(OUT)/run/
+## run: the default mission (2.i and 2.ii: both source tables, beacons, house_2022), headless; outputs in $(OUT)/run/
 run: $(VENV)/.installed
 	$(VENV)/bin/youbot-drake run --scenario house_2022 --out $(OUT)/run --record $(OUT)/run/replay.html
 
