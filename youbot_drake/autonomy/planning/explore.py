@@ -34,8 +34,9 @@ from youbot_drake.autonomy.planning.viewpoints import in_view
 from youbot_drake.autonomy.values import frozen, shallow_copy
 
 
-# Sliding out from too near a wall: slowly (the wall is near and the lidar may not see it).
-ESCAPE = GoToSettings(dock_speed_m_s=0.12)
+# Sliding out from too near a wall: slowly and gently (the wall is near and the lidar may not
+# see it), as exploration was measured with.
+ESCAPE = GoToSettings(gain_per_s=1.5, dock_speed_m_s=0.12)
 
 
 @dc.dataclass

@@ -32,15 +32,17 @@ class GoToSettings:
     # drives on: the route keeps it clear of the disc it sweeps as it turns, and it has no
     # turn left to make on the spot.
     turn_on_the_way_m: float = 1.0
-    # Turning on the spot and docking: proportional gains (1/s), speed caps, tolerances.
-    gain_per_s: float = 1.5
+    # Turning on the spot and docking: proportional gains (1/s), speed caps, tolerances. At
+    # 3/s the last 7 cm of a dock take 0.7 s to come within the tolerance (at 1.5/s the last
+    # 13 cm took 1.9 s); the deceleration asked is at most 3/s x 0.2 m/s, the wheels' 0.6 m/s^2.
+    gain_per_s: float = 3.0
     dock_speed_m_s: float = 0.2
     max_yaw_rate_rad_s: float = 0.5
     turn_tolerance_rad: float = math.radians(3.0)
     position_tolerance_m: float = 0.008
     yaw_tolerance_rad: float = math.radians(1.0)
-    # Give up a goal that is not reached in this long (s): across the course's house at
-    # 0.5 m/s takes about 40 s.
+    # Give up a goal that is not reached in this long (s): across the course's house takes
+    # about 35 s, house_diagonal's 40 s.
     timeout_s: float = 90.0
 
 
