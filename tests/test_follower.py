@@ -7,7 +7,7 @@ import pytest
 
 from youbot_drake.station.driver import body_twist, next_wheel_speeds
 from youbot_drake.autonomy.planning.explore import ExploreSettings
-from youbot_drake.autonomy.planning.follower import AT_RIM_CAP, FollowerSettings, follow
+from youbot_drake.autonomy.planning.follower import AT_RIM_CAP, FollowerSettings, follow, remaining_m
 from youbot_drake.youbot_model import BASE_LEVER_M, BASE_MAX_RIM_SPEED_M_S
 
 
@@ -91,3 +91,10 @@ def test_with_a_final_yaw_it_turns_to_that_and_keeps_its_speed_whichever_way_it_
     assert np.hypot(*facing_the_way[:2]) < 0.5 * BASE_MAX_RIM_SPEED_M_S
     turning, _ = follow(path, (0.0, 0.0, 0.0), AT_RIM_CAP, final_yaw=math.pi / 2)
     assert turning[2] == pytest.approx(AT_RIM_CAP.max_yaw_rate_rad_s)
+
+
+def test_the_route_left_is_measured_along_the_path():
+    path = np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 3.0]])
+    assert remaining_m(path, (1.0, 0.1)) == pytest.approx(5.0)
+    assert remaining_m(path, (3.1, 2.5)) == pytest.approx(0.5)
+    assert remaining_m(path[:1], (0.0, 0.5)) == pytest.approx(0.5)

@@ -75,3 +75,18 @@ def test_it_turns_to_the_docked_yaw_on_the_last_metre_of_its_route():
             k += 1
         left[turn_m] = abs(wrap_angle(pose[2] - goal[2]))
     assert left[GoToSettings().turn_on_the_way_m] < math.radians(2) < math.radians(15) < left[0.0]
+
+
+def test_it_backs_out_only_from_where_it_is_docked():
+    """Sent on from a pose it never docked at (the drive there failed), the base does not make
+    the docking move in reverse towards that pose's staging point: it routes from where it
+    stands. From a docked pose it backs straight out first."""
+    grid = room_with_table()
+    goal = np.array([1.0, -0.78, 0.0])
+    far = GoTo([-2.0, 1.5, 0.0], undock_xy=[1.0, -1.1])  # 3 m away: not docked there
+    twist, status = far.step(grid, np.array([-1.0, 2.0, 0.0]), 0.0, GoToSettings())
+    assert status is None and far.stage == "route"
+    docked = GoTo([-2.0, 1.5, 0.0], undock_xy=[1.0, -1.1])
+    twist, status = docked.step(grid, goal, 0.0, GoToSettings())
+    assert docked.stage == "undock"
+    assert np.hypot(*twist[:2]) > 0 and twist[1] < 0  # straight back out: the staging point is to its right

@@ -55,6 +55,15 @@ def _closest_arclength(path: np.ndarray, xy: np.ndarray) -> tuple[float, np.ndar
     return float(np.sum(lengths[:i]) + t[i] * lengths[i]), lengths
 
 
+def remaining_m(path_xy, xy) -> float:
+    """The length (m) of the path from its point nearest xy to its end."""
+    path = np.asarray(path_xy, dtype=float).reshape(-1, 2)
+    if len(path) == 1:
+        return float(np.linalg.norm(path[0] - np.asarray(xy, dtype=float)))
+    s, lengths = _closest_arclength(path, np.asarray(xy, dtype=float))
+    return float(np.sum(lengths) - s)
+
+
 def point_at(path: np.ndarray, s: float, lengths: np.ndarray) -> np.ndarray:
     cumulative = np.concatenate([[0.0], np.cumsum(lengths)])
     s = min(max(s, 0.0), cumulative[-1])

@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from youbot_drake.planar import rotate, wrap_angle
-from youbot_drake.autonomy.planning.follower import AT_RIM_CAP, FollowerSettings, follow
+from youbot_drake.autonomy.planning.follower import AT_RIM_CAP, FollowerSettings, follow, remaining_m
 from youbot_drake.autonomy.planning.grid_planner import PLANNING_RADIUS_M, cost_to_go, nearest_passable
 from youbot_drake.autonomy.planning.smoothing import roomy_cells, smooth_path, waypoints_to_world
 from youbot_drake.autonomy.values import shallow_copy
@@ -28,10 +28,15 @@ class GoToSettings:
     # A staging point off the passable floor is replaced by the nearest passable cell this near.
     staging_search_m: float = 0.4
     replan_period_s: float = 2.0
-    # Within this distance of the staging point (m) the base turns to the goal's yaw as it
+    # On the route's last metre (m of route left, not of straight line: near a wall the way
+    # round a table to a point 0.9 m off is 5 m long) the base turns to the goal's yaw as it
     # drives on: the route keeps it clear of the disc it sweeps as it turns, and it has no
     # turn left to make on the spot.
     turn_on_the_way_m: float = 1.0
+    # A docking line is 0.6 m long at most (mission/base_poses.docking): farther than this
+    # from the point to back out to, the base is not docked there (the drive there failed)
+    # and routes from where it stands.
+    max_undock_m: float = 0.7
     # Turning on the spot and docking: proportional gains (1/s), speed caps, tolerances. At
     # 3/s the last 7 cm of a dock take 0.7 s to come within the tolerance (at 1.5/s the last
     # 13 cm took 1.9 s); the deceleration asked is at most 3/s x 0.2 m/s, the wheels' 0.6 m/s^2.
@@ -75,9 +80,12 @@ class GoTo:
         if t - self.started_at > s.timeout_s:
             return np.zeros(3), "unreachable"
         if self.stage == "undock":
+            away = np.linalg.norm(self.undock_xy - pose[:2])
             if self.undock_yaw is None:
                 self.undock_yaw = float(pose[2])
-            if np.linalg.norm(self.undock_xy - pose[:2]) > s.follower.goal_tolerance_m / 2:
+                if away > s.max_undock_m:
+                    away = 0.0  # not docked there: nothing to back out of
+            if away > s.follower.goal_tolerance_m / 2:
                 return hold(pose, self.undock_xy, self.undock_yaw, s), None
             self.stage = "route"
         if self.stage == "route":
@@ -89,7 +97,7 @@ class GoTo:
                     self.waypoints = route(grid, pose[:2], self.staging_xy, s)
                     if self.waypoints is None:
                         return np.zeros(3), "unreachable"
-                near = np.linalg.norm(self.staging_xy - pose[:2]) < s.turn_on_the_way_m
+                near = remaining_m(self.waypoints, pose[:2]) < s.turn_on_the_way_m
                 twist, arrived = follow(self.waypoints, pose, s.follower, self.goal[2] if near else None)
                 if not arrived:
                     return twist, None
