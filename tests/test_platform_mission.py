@@ -9,6 +9,7 @@ from pydrake.math import RigidTransform
 
 from youbot_drake import youbot_model as ym
 from youbot_drake.autonomy.manipulation.grasp_controller import GraspStatus
+from youbot_drake.autonomy.mapping.occupancy_grid import GridSettings, OccupancyGrid
 from youbot_drake.autonomy.mission.manipulate import Manipulation, ManipulationSettings, Tools
 from youbot_drake.autonomy.mission.state_machine import Mission, Readings
 from youbot_drake.autonomy.mission.steps import Look
@@ -18,6 +19,13 @@ from youbot_drake.autonomy.planning.planner import PlannerStatus
 
 def box(x, height_m=0.06):
     return ObjectEstimate(np.array([x, 0.5, 0.185 + height_m / 2]), height_m, (0.05, 0.05), "box", 0.0, 50)
+
+
+def open_floor():
+    """A map of free floor all round (the table at the origin is the disc the docking checks keep clear of)."""
+    grid = OccupancyGrid(GridSettings(size_m=6.0))
+    grid.logodds[:] = grid.settings.min_logodds
+    return grid
 
 
 class Scene:
@@ -33,11 +41,13 @@ class Scene:
         self.tools = Tools(kinematics=None, settings=ManipulationSettings(**{"use_platform": True, **settings}))
         self.grasp = GraspStatus()
         self.planner = PlannerStatus(0, "idle")
-        # No map here: fetch's choice is the test's (by default, nothing to drive to).
+        # No map here: fetch's choice is the test's (by default, nothing to drive to). The
+        # place spots' docking is checked on `grid` if a test gives one.
         self.m._choose_object = lambda t, r, tools, besides=None: None
+        self.grid = None
 
     def call(self, phase, t=1.0):
-        r = Readings(np.array([0.0, 0.0, 0.0]), np.eye(3), None, self.planner, grasp=self.grasp)
+        r = Readings(np.array([0.0, 0.0, 0.0]), np.eye(3), self.grid, self.planner, grasp=self.grasp)
         return getattr(self.m, phase)(t, r, self.tools, self.mission)
 
     def answer(self, state, message=""):
@@ -197,7 +207,8 @@ def test_the_base_drives_on_to_the_next_spot_while_the_arm_unstages():
     from youbot_drake.autonomy.mission.place_plan import PlaceSpot
 
     scene = Scene([box(0.0), box(0.1), box(0.2)])
-    spots = [PlaceSpot(np.array([0.0, 0.3 * k]), 0.0, np.array([-0.7, 0.3 * k, 0.0]), np.array([-1.0, 0.3 * k]))
+    scene.grid = open_floor()
+    spots = [PlaceSpot(np.array([-0.3, 0.3 * k]), 0.0, np.array([-0.9, 0.3 * k, 0.0]), np.array([-1.2, 0.3 * k]))
              for k in range(3)]
     scene.m._spots, scene.m._next_spot = spots, 1
     scene.m.staged = {0: 0, 1: 1}
@@ -217,6 +228,7 @@ def test_the_base_drives_on_to_the_next_spot_while_the_arm_unstages():
     assert scene.call("carry") == "at_place"  # at spot 1 already
     # The last one missed: the spot is left for the next object and fetch drives on.
     scene = Scene([box(0.0), box(0.1), box(0.2)])
+    scene.grid = open_floor()
     scene.m._spots, scene.m._next_spot, scene.m.staged = spots, 1, {2: 0}
     scene.call("unstage")
     scene.answer("missed")
@@ -239,3 +251,20 @@ def test_with_the_packed_table_to_come_the_easy_tables_last_object_rides_on_the_
     scene.m.staged = {}
     scene.m.objects = [box(0.0)]
     assert pick(scene, 0) == "grasped"
+
+
+def test_a_place_spot_the_map_now_blocks_is_passed_over_for_the_next():
+    """The place plan is made on the map of the first carry; a spot whose docking the map now
+    blocks (something seen since beside its base pose) is passed over, with a note, and the
+    base drives to the next one."""
+    from youbot_drake.autonomy.mission.place_plan import PlaceSpot
+
+    scene = Scene([box(0.0)])
+    scene.grid = open_floor()
+    spots = [PlaceSpot(np.array([-0.3, 0.3 * k]), 0.0, np.array([-0.9, 0.3 * k, 0.0]), np.array([-1.2, 0.3 * k]))
+             for k in range(2)]
+    scene.grid.logodds[tuple(scene.grid.world_to_cell(np.array([-1.25, 0.0])))] = scene.grid.settings.max_logodds
+    scene.m._spots, scene.m._next_spot, scene.m._object = spots, 0, 0
+    assert scene.call("carry") is None
+    assert np.allclose(scene.mission.goal.pose, spots[1].base) and scene.m._place[2] == 1
+    assert any("place spot 0: no clear docking move" in message for _, message in scene.m.log)

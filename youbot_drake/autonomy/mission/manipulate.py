@@ -60,10 +60,12 @@ from youbot_drake import youbot_model as ym
 from youbot_drake.autonomy.manipulation import base_placement
 from youbot_drake.autonomy.manipulation.grasp_controller import graspable
 from youbot_drake.autonomy.mission.base_poses import (
+    Surroundings,
     around,
     cheapest,
     costs_from,
     docked_pose,
+    docking,
     facing,
     grasp_approaches,
     model_view_poses,
@@ -710,11 +712,21 @@ class Manipulation:
             self._spots = place_plan(r.grid, passable_floor(r.grid), target.center_xy, count,
                                      s.staging_m, s.min_clearance_m, s.place)
             self._note(t, f"target table: {len(self._spots)} place spots with a clear base pose")
-        if self._next_spot < len(self._spots):
-            spot = self._spots[self._next_spot]
-            self._place = (spot.spot_xy, spot.approach_yaw_rad, self._next_spot)
+        target = self.tables[self.target]
+        while self._next_spot < len(self._spots):
+            spot, k = self._spots[self._next_spot], self._next_spot
             self._next_spot += 1
-            return self._go(mission, spot.base, spot.staging_xy)
+            # The plan was made on the map of the first carry: the cells by a wall near the
+            # table may have filled since (house_diagonal, beacons, seed 1: a staging point
+            # left the passable floor, and the drive to it circled the table until its
+            # timeout), so the docking is checked again on the map as it is now.
+            staging = docking(r.grid, passable_floor(r.grid), spot.base, target.center_xy, s.staging_m,
+                              s.min_clearance_m, Surroundings.beside(r.grid, target.center_xy))
+            if staging is None:
+                self._note(t, f"place spot {k}: no clear docking move to its base pose on the map now: on to the next")
+                continue
+            self._place = (spot.spot_xy, spot.approach_yaw_rad, k)
+            return self._go(mission, spot.base, staging)
         if self._place is not None and self._place[2] is None:
             return None  # the way back was tried already
         # No spot left: back where it was picked from, approached from a clear side.
