@@ -31,6 +31,7 @@ from youbot_drake.autonomy.estimation.scan_matching import LikelihoodField, Like
 from youbot_drake.autonomy.estimation.trilateration import trilaterate
 from youbot_drake.autonomy.mapping.mapper import sensor_pose
 from youbot_drake.autonomy.mapping.occupancy_grid import OccupancyGrid
+from youbot_drake.autonomy.values import shallow_copy
 from youbot_drake.planar import position_std
 from youbot_drake.youbot_model import BASE_HEIGHT_M
 
@@ -122,7 +123,7 @@ class BeaconEstimate:
     # Drake copies this state twice a tick: the filter copies itself cheaply, the map and the
     # field are shared until written, and last_odometry is replaced, never written in place.
     def __deepcopy__(self, memo):
-        twin = copy.copy(self)
+        twin = shallow_copy(self)
         twin.filter = copy.deepcopy(self.filter, memo)
         twin.reference = copy.deepcopy(self.reference, memo)
         twin.field = copy.deepcopy(self.field, memo)

@@ -704,15 +704,14 @@ class Manipulation:
     def _next_place(self, t, r, tools, mission):
         """The Drive to where the object in hand goes next; None if nowhere (`failure` says why)."""
         s = tools.settings
+        target = self.tables[self.target]
         if self._spots is None:
-            target = self.tables[self.target]
             count = len(self.objects)
             if s.tables == "all" and self.packed_models == 0:
                 count = max(count, s.min_place_spots_all)
             self._spots = place_plan(r.grid, passable_floor(r.grid), target.center_xy, count,
                                      s.staging_m, s.min_clearance_m, s.place)
             self._note(t, f"target table: {len(self._spots)} place spots with a clear base pose")
-        target = self.tables[self.target]
         while self._next_spot < len(self._spots):
             spot, k = self._spots[self._next_spot], self._next_spot
             self._next_spot += 1
