@@ -28,6 +28,7 @@ from youbot_drake import youbot_model as ym
 from youbot_drake.autonomy.diagram import (BEACON_RANGE_M, LOCALIZATION_MILESTONE, START_FRAME_MODES, connect_autonomy,
                                            make_autonomy)
 from youbot_drake.autonomy.estimation.slam import SLAM_GRID_SIZE_M
+from youbot_drake.autonomy.planning import plan_worker
 from youbot_drake.evaluation.objects import manipulation_score, mission_record, object_outcomes
 from youbot_drake.evaluation.true_map import map_quality, true_map
 from youbot_drake.outputs import staged_folder, write_metrics
@@ -90,6 +91,7 @@ class RobotWallContacts:
 
 
 def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> dict:
+    plan_worker.shared()  # started first: it imports its modules while the station is built
     milestone = LOCALIZATION_MILESTONE[options.localization]
     scenario.seed = options.seed
     scenario.sensors.beacons.max_range_m = BEACON_RANGE_M[options.localization]

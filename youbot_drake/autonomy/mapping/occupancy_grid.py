@@ -356,6 +356,11 @@ class OccupancyGrid:
         s = self.settings
         return (self._logodds >= s.free_below_logodds) & (self._logodds <= s.occupied_above_logodds)
 
+    def classes(self) -> "GridClasses":
+        """The cells' classes, bit-packed (GridClasses)."""
+        return GridClasses(self.settings, self.center_xy, self.lower_left_xy, np.packbits(self.occupied()),
+                           np.packbits(self.free()))
+
     def costmap(self, robot_radius_m: float, soft_cost_weight: float = SOFT_COST_WEIGHT,
                 soft_cost_decay_m: float = SOFT_COST_DECAY_M) -> np.ndarray:
         """The planner's cost of each cell for a round robot: costmap.costmap(self, ...)."""
@@ -373,6 +378,33 @@ class OccupancyGrid:
         from youbot_drake.autonomy.mapping import ros_map
 
         return ros_map.from_ros_map(path_stem, settings)
+
+
+@dc.dataclass(frozen=True, eq=False)  # holds arrays
+class GridClasses:
+    """An OccupancyGrid's cells as its three classes, bit-packed: what the planner reads of a
+    map (occupied, free, unknown: OccupancyGrid.occupied, free, unknown), in 1/16 of the bytes
+    of its log-odds, for sending to the plan worker (planning/plan_worker.py)."""
+
+    settings: GridSettings
+    center_xy: tuple
+    lower_left_xy: tuple
+    occupied_bits: np.ndarray
+    free_bits: np.ndarray
+
+    def grid(self) -> OccupancyGrid:
+        """A grid of these classes: log-odds of one value per class, so that occupied(), free()
+        and unknown() are the original's."""
+        s = self.settings
+        out = OccupancyGrid(s, self.center_xy)
+        out.lower_left_xy = self.lower_left_xy
+        n = out._logodds.size
+        occupied = np.unpackbits(self.occupied_bits, count=n).view(bool).reshape(out.shape)
+        free = np.unpackbits(self.free_bits, count=n).view(bool).reshape(out.shape)
+        out._logodds[:] = (s.free_below_logodds + s.occupied_above_logodds) / 2
+        out._logodds[occupied] = s.occupied_above_logodds + 1.0
+        out._logodds[free] = s.free_below_logodds - 1.0
+        return out
 
 
 def surface_margin(end_u, end_v, du, dv, hit, margin_cells: float, max_cells: float) -> np.ndarray:

@@ -25,6 +25,7 @@ import math
 import numpy as np
 
 from youbot_drake.autonomy.mapping.mapper import sensor_pose
+from youbot_drake.autonomy.planning import plan_worker
 from youbot_drake.autonomy.planning.follower import AT_RIM_CAP, FollowerSettings, follow
 from youbot_drake.autonomy.planning.frontiers import frontier_mask
 from youbot_drake.autonomy.planning.goto import GoToSettings, hold
@@ -37,6 +38,9 @@ from youbot_drake.autonomy.values import frozen, shallow_copy
 # Sliding out from too near a wall: slowly and gently (the wall is near and the lidar may not
 # see it), as exploration was measured with.
 ESCAPE = GoToSettings(gain_per_s=1.5, dock_speed_m_s=0.12)
+# A plan's time to be taken is a tick's time plus the latency: a later tick's time may come out
+# a rounding error short of it.
+_TICK_ROUNDING_S = 1e-6
 
 
 @dc.dataclass
@@ -45,6 +49,12 @@ class ExploreSettings:
     follower: FollowerSettings = AT_RIM_CAP
     # Replan this often (s): the map grows as the robot drives, and frontiers close.
     replan_period_s: float = 1.0
+    # A plan is worked out on the plan worker (the second core, planning/plan_worker.py) and
+    # taken this long (s) after it is asked for, on the map and pose of that moment; the robot
+    # keeps to its last plan meanwhile. A plan takes 20-25 ms of the worker's time, and the
+    # simulation runs 0.4 s in 40-45 ms beside it (0.25 s: it waited for one plan in two).
+    # 0: worked out at once, in the planner's own tick.
+    plan_latency_s: float = 0.4
     # A frontier cell is in view (done) within this range of the lidar (m; it sees 5 m, but far
     # out its rays fan apart and graze the floor's edges) ...
     in_view_range_m: float = 2.5
@@ -69,6 +79,43 @@ class ExploreSettings:
     flip_window_s: float = 10.0
 
 
+@dc.dataclass(frozen=True, eq=False)  # holds arrays: compared by identity
+class Route:
+    """A plan's outcome: the goal cell and its centre (m), the smoothed waypoints from the
+    robot's position to it (k, 2, world, m), and where a start too near a wall escapes to
+    first (the search's entry cell), if it does."""
+
+    goal_cell: tuple[int, int]
+    goal_xy: np.ndarray
+    waypoints: np.ndarray
+    escape_xy: np.ndarray | None
+
+
+def route_to_next_goal(grid, pose, s: ExploreSettings, blacklist, frontier, previous_cell) -> Route | None:
+    """The next goal (grid_planner.next_goal on `frontier`) and the smoothed route to it, or None
+    when no goal is left. A plain function of its arguments, so the plan worker can run it."""
+    goal = next_goal(grid, pose[:2], s.planner, blacklist, robot_yaw=float(pose[2]), frontier=frontier,
+                     previous_cell=previous_cell)
+    if goal is None:
+        return None
+    p = s.planner
+    cells = smooth_path(goal.path, roomy_cells(goal.costmap, s.smoothing_margin_m, p.soft_cost_weight,
+                                               p.soft_cost_decay_m))
+    waypoints = waypoints_to_world(cells, grid)
+    waypoints[0] = pose[:2]  # start from where the robot is, not its cell's centre
+    plan = goal.plan
+    escape_xy = grid.cell_to_world(plan.entry_cell) if plan.entry_cell != plan.start_cell else None
+    return Route(goal.cell, goal.xy.copy(), waypoints, escape_xy)
+
+
+def _route_job(classes, pose, s: ExploreSettings, blacklist, frontier_bits, previous_cell) -> Route | None:
+    """route_to_next_goal on the plan worker, from the map's classes and the frontier's bits (what
+    the planner reads of them, in a few tens of kilobytes: a pipe takes them at once)."""
+    grid = classes.grid()
+    frontier = np.unpackbits(frontier_bits, count=grid.shape[0] * grid.shape[1]).view(bool).reshape(grid.shape)
+    return route_to_next_goal(grid, pose, s, blacklist, frontier, previous_cell)
+
+
 class Explorer:
     """An exploration's memory. Settings are passed in, not kept: Drake copies this state
     every tick, so it holds only what changes."""
@@ -89,6 +136,9 @@ class Explorer:
         # Frontier cells that were in view and stayed frontier cells (np.packbits of a bool
         # grid, so that Drake's copy of this state every tick stays small); None: none yet.
         self.seen_bits = None
+        # The plan asked for and not yet taken: (its ticket on the plan worker, or the Route
+        # itself when worked out at once; the time it is taken at), or None.
+        self.pending = None
 
     # Drake deep-copies the diagram's abstract state twice at each unrestricted update, four
     # times a control period: a copy shares this memory's arrays, which are never written in
@@ -101,10 +151,14 @@ class Explorer:
 
     def step(self, grid, pose, t: float, s: ExploreSettings):
         """One control tick: (body twist, finished)."""
-        if (self.goal_cell is None or t - self.planned_at >= s.replan_period_s
-                or self._goal_in_view(grid, pose, s)):
-            if not self._plan(grid, pose, t, s):
+        if self.pending is None and (self.goal_cell is None or t - self.planned_at >= s.replan_period_s
+                                     or self._goal_in_view(grid, pose, s)):
+            self._plan(grid, pose, t, s)
+        if self.pending is not None and t >= self.pending[1] - _TICK_ROUNDING_S:
+            if not self._take(t, s):
                 return np.zeros(3), True
+        if self.goal_cell is None:  # the first plan, or the next after a goal reached or given up, is on its way
+            return np.zeros(3), False
         if self.escape_xy is not None:
             # Too near a wall to turn on the spot (the chassis' corners sweep
             # youbot_model.CHASSIS_RADIUS_M): slide straight out first, without turning.
@@ -143,10 +197,11 @@ class Explorer:
             return np.zeros(shape, dtype=bool)
         return np.unpackbits(self.seen_bits, count=shape[0] * shape[1]).reshape(shape).astype(bool)
 
-    def _plan(self, grid, pose, t: float, s: ExploreSettings) -> bool:
+    def _plan(self, grid, pose, t: float, s: ExploreSettings) -> None:
+        """Asks for the next goal: worked out now, or on the plan worker to be taken at
+        t + plan_latency_s (`_take`)."""
         # The map holds this tick's scan already: a frontier cell in view now is one the lidar
         # has looked at and not seen past.
-        pursuing = self.goal_cell is not None  # not reached, nor given up
         seen = self.seen(grid.shape)
         frontier = frontier_mask(grid) & ~seen
         cells = np.argwhere(frontier)
@@ -155,23 +210,29 @@ class Explorer:
             seen[looked_at[:, 0], looked_at[:, 1]] = True
             frontier[looked_at[:, 0], looked_at[:, 1]] = False
             self.seen_bits = frozen(np.packbits(seen))
-        goal = next_goal(grid, pose[:2], s.planner, self.blacklist, robot_yaw=float(pose[2]), frontier=frontier,
-                         previous_cell=self.goal_cell)
         self.planned_at = t
         self.plans += 1
-        if goal is None:
+        pose = np.asarray(pose, dtype=float)
+        if s.plan_latency_s > 0:
+            ticket = plan_worker.shared().submit(_route_job, grid.classes(), pose, s, self.blacklist,
+                                                 np.packbits(frontier), self.goal_cell)
+            self.pending = (ticket, t + s.plan_latency_s)
+        else:
+            self.pending = (route_to_next_goal(grid, pose, s, self.blacklist, frontier, self.goal_cell), t)
+
+    def _take(self, t: float, s: ExploreSettings) -> bool:
+        """The plan asked for, once its time has come: False if there is no goal left."""
+        result, _ = self.pending
+        self.pending = None
+        route = plan_worker.shared().result(result) if s.plan_latency_s > 0 else result
+        pursuing = self.goal_cell is not None  # not reached, nor given up
+        if route is None:
             self.goal_cell = None
             return False
-        p = s.planner
-        cells = smooth_path(goal.path, roomy_cells(goal.costmap, s.smoothing_margin_m, p.soft_cost_weight,
-                                                   p.soft_cost_decay_m))
-        waypoints = waypoints_to_world(cells, grid)
-        waypoints[0] = pose[:2]  # start from where the robot is, not its cell's centre
-        plan = goal.plan
-        self.escape_xy = frozen(grid.cell_to_world(plan.entry_cell)) if plan.entry_cell != plan.start_cell else None
-        if self.goal_xy is None or np.linalg.norm(goal.xy - self.goal_xy) > s.goal_switch_m:
-            self._switch(goal.xy, pursuing, t, s)
-        self.goal_cell, self.goal_xy, self.waypoints = goal.cell, frozen(goal.xy.copy()), frozen(waypoints)
+        self.escape_xy = None if route.escape_xy is None else frozen(route.escape_xy)
+        if self.goal_xy is None or np.linalg.norm(route.goal_xy - self.goal_xy) > s.goal_switch_m:
+            self._switch(route.goal_xy, pursuing, t, s)
+        self.goal_cell, self.goal_xy, self.waypoints = route.goal_cell, frozen(route.goal_xy), frozen(route.waypoints)
         return True
 
     def _switch(self, xy, dropping: bool, t: float, s: ExploreSettings) -> None:

@@ -29,6 +29,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from youbot_drake import ticks
+from youbot_drake.autonomy.planning import plan_worker
 from youbot_drake.autonomy.planning.explore import Explorer, ExploreSettings
 from youbot_drake.autonomy.planning.goto import GoTo, GoToSettings
 from youbot_drake.autonomy.planning.wander import WanderSettings, wander
@@ -156,6 +157,8 @@ class Planner(LeafSystem):
     def __init__(self, period_s: float, settings: PlannerSettings = PlannerSettings(), num_rays: int = 512):
         super().__init__()
         self._settings = settings
+        if settings.explore.plan_latency_s > 0:
+            plan_worker.shared()  # started now, so that it is ready by the first plan
         self._goal = self.DeclareAbstractInputPort("goal", AbstractValue.Make(PlannerGoal(0, "stop")))
         self._pose = self.DeclareVectorInputPort("pose", 3)
         self._grid = self.DeclareAbstractInputPort("grid", AbstractValue.Make(object()))
