@@ -33,6 +33,7 @@ from youbot_drake.autonomy.planning.grid_planner import Blacklist, ExplorationSe
 from youbot_drake.autonomy.planning.smoothing import roomy_cells, smooth_path, waypoints_to_world
 from youbot_drake.autonomy.planning.viewpoints import in_view
 from youbot_drake.autonomy.values import frozen, shallow_copy
+from youbot_drake.planar import compose
 
 
 # Sliding out from too near a wall: slowly and gently (the wall is near and the lidar may not
@@ -139,6 +140,9 @@ class Explorer:
         # The plan asked for and not yet taken: (its ticket on the plan worker, or the Route
         # itself when worked out at once; the time it is taken at), or None.
         self.pending = None
+        # The body twist of the last tick (what the robot is taken to go on doing until a plan
+        # asked for lands).
+        self.twist = np.zeros(3)
 
     # Drake deep-copies the diagram's abstract state twice at each unrestricted update, four
     # times a control period: a copy shares this memory's arrays, which are never written in
@@ -151,9 +155,19 @@ class Explorer:
 
     def step(self, grid, pose, t: float, s: ExploreSettings):
         """One control tick: (body twist, finished)."""
-        if self.pending is None and (self.goal_cell is None or t - self.planned_at >= s.replan_period_s
-                                     or self._goal_in_view(grid, pose, s)):
-            self._plan(grid, pose, t, s)
+        twist, finished = self._step(grid, np.asarray(pose, dtype=float), t, s)
+        self.twist = twist
+        return twist, finished
+
+    def _step(self, grid, pose, t: float, s: ExploreSettings):
+        # A plan asked for now is taken plan_latency_s later: it is planned from where the
+        # robot will be then (its last command held), at the time the robot would have
+        # re-planned with no latency (every replan period, or when the goal comes into view).
+        ahead = compose(pose, self.twist * s.plan_latency_s)
+        if self.pending is None and (self.goal_cell is None
+                                     or t + s.plan_latency_s - self.planned_at >= s.replan_period_s
+                                     or self._goal_in_view(grid, ahead, s)):
+            self._plan(grid, ahead, t, s)
         if self.pending is not None and t >= self.pending[1] - _TICK_ROUNDING_S:
             if not self._take(t, s):
                 return np.zeros(3), True
@@ -198,8 +212,8 @@ class Explorer:
         return np.unpackbits(self.seen_bits, count=shape[0] * shape[1]).reshape(shape).astype(bool)
 
     def _plan(self, grid, pose, t: float, s: ExploreSettings) -> None:
-        """Asks for the next goal: worked out now, or on the plan worker to be taken at
-        t + plan_latency_s (`_take`)."""
+        """Asks for the next goal from `pose` (where the robot will be when it lands): worked out
+        now, or on the plan worker to be taken at t + plan_latency_s (`_take`)."""
         # The map holds this tick's scan already: a frontier cell in view now is one the lidar
         # has looked at and not seen past.
         seen = self.seen(grid.shape)
@@ -210,9 +224,8 @@ class Explorer:
             seen[looked_at[:, 0], looked_at[:, 1]] = True
             frontier[looked_at[:, 0], looked_at[:, 1]] = False
             self.seen_bits = frozen(np.packbits(seen))
-        self.planned_at = t
+        self.planned_at = t + s.plan_latency_s  # the time the plan is for
         self.plans += 1
-        pose = np.asarray(pose, dtype=float)
         if s.plan_latency_s > 0:
             ticket = plan_worker.shared().submit(_route_job, grid.classes(), pose, s, self.blacklist,
                                                  np.packbits(frontier), self.goal_cell)
