@@ -13,6 +13,7 @@ from youbot_drake.autonomy.mapping.occupancy_grid import OccupancyGrid
 from youbot_drake.autonomy.planning import plan_worker
 from youbot_drake.autonomy.planning.explore import Explorer, ExploreSettings, route_to_next_goal
 from youbot_drake.autonomy.planning.frontiers import frontier_mask
+from youbot_drake.planar import compose
 
 
 def test_the_worker_hands_back_results_in_any_order_asked_and_again():
@@ -80,3 +81,26 @@ def test_a_plan_is_taken_at_its_latency_and_is_the_plan_of_the_tick_it_was_asked
     inline.step(grid, pose, 0.0, at_once)
     assert inline.goal_cell == expected.goal_cell
     np.testing.assert_array_equal(inline.waypoints, expected.waypoints)
+
+
+def test_a_plan_is_planned_from_where_the_robot_will_be_when_it_lands():
+    grid = room_with_table(unknown_corner=True)
+    pose = np.array([0.5, -1.0, 0.3])
+    s = ExploreSettings()
+    explorer = Explorer(s, grid.resolution_m)
+    explorer.twist = np.array([0.4, 0.1, 0.5])  # what it was doing: held for the latency
+    explorer.step(grid, pose, 0.0, s)
+    ahead = compose(pose, np.array([0.4, 0.1, 0.5]) * s.plan_latency_s)
+    t = 0.0
+    while explorer.goal_cell is None:
+        t += 0.05
+        explorer.step(grid, pose, t, s)
+    assert t == pytest.approx(s.plan_latency_s)
+    np.testing.assert_allclose(explorer.waypoints[0], ahead[:2])
+    assert np.linalg.norm(ahead[:2] - pose[:2]) == pytest.approx(np.hypot(0.4, 0.1) * s.plan_latency_s)
+    # The next plan is asked for a latency before the replan period is up, and lands on time.
+    landed = t
+    while explorer.pending is None:
+        t += 0.05
+        explorer.step(grid, pose, t, s)
+    assert t == pytest.approx(landed + s.replan_period_s - s.plan_latency_s)

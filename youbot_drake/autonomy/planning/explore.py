@@ -4,6 +4,10 @@ The planner (planning/planner.py) runs this for an "explore" goal. Every replan 
 when a goal is reached, given up or comes into view) it asks the grid planner for the next goal
 (one Dijkstra from the robot prices every frontier; the goal is the first stop of the quickest
 tour of them, planning/tour.py), smooths the path for the holonomic base and follows it.
+That plan (`route_to_next_goal`, 20-25 ms) runs on the plan worker, a second process
+(planning/plan_worker.py), and is taken plan_latency_s after it is asked for; so it is asked
+for that much ahead, planned from where the robot will be by then (its last command held),
+and the robot keeps to its last plan meanwhile.
 A frontier cell is done once it is in the lidar's view (planning/viewpoints.py): near enough,
 inside the field of view and in the line of sight. The lidar has seen past it then, so the
 robot turns to the next goal without driving there, and without stopping; a frontier cell
@@ -51,8 +55,8 @@ class ExploreSettings:
     # Replan this often (s): the map grows as the robot drives, and frontiers close.
     replan_period_s: float = 1.0
     # A plan is worked out on the plan worker (the second core, planning/plan_worker.py) and
-    # taken this long (s) after it is asked for, on the map and pose of that moment; the robot
-    # keeps to its last plan meanwhile. A plan takes 20-25 ms of the worker's time, and the
+    # taken this long (s) after it is asked for, on the map of that moment and from where the
+    # robot will be when it lands; the robot keeps to its last plan meanwhile. A plan takes 20-25 ms of the worker's time, and the
     # simulation runs 0.4 s in 40-45 ms beside it (0.25 s: it waited for one plan in two).
     # 0: worked out at once, in the planner's own tick.
     plan_latency_s: float = 0.4
@@ -215,7 +219,8 @@ class Explorer:
         """Asks for the next goal from `pose` (where the robot will be when it lands): worked out
         now, or on the plan worker to be taken at t + plan_latency_s (`_take`)."""
         # The map holds this tick's scan already: a frontier cell in view now is one the lidar
-        # has looked at and not seen past.
+        # has looked at and not seen past. (From where the robot will be when the plan lands:
+        # one it will have looked at by then, well inside the lidar's 5 m and 120 deg.)
         seen = self.seen(grid.shape)
         frontier = frontier_mask(grid) & ~seen
         cells = np.argwhere(frontier)
