@@ -1,7 +1,7 @@
 """Exploration benchmark (milestones 1.i-1.iv): full runs, measured.
 
     python -m benchmarks.exploration [--localization gps] [--seeds 0 1 2] [--scenarios house_2022 house_diagonal]
-                                     [--baseline REV]
+                                     [--baseline REV] [--plan-latency S]
 
 Each run is `youbot-drake explore` (runs/explore.py) to completion or the time limit; the
 table compares every figure with the issue's targets and the whole report goes to
@@ -57,6 +57,8 @@ def main(argv=None):
     parser.add_argument("--max-sim-time", type=float, default=400.0)
     parser.add_argument("--out", default="out/bench")
     parser.add_argument("--baseline", metavar="REV", help="also run REV's code, alternating with this tree's")
+    parser.add_argument("--plan-latency", type=float, default=0.0, metavar="S",
+                        help="this tree's exploration plans on the second core, taken S s later (default 0)")
     args = parser.parse_args(argv)
     old_tree = baseline_tree(args.baseline) if args.baseline else None
     old_runs = []
@@ -74,7 +76,8 @@ def main(argv=None):
             print(f"{name}, seed {seed}:", flush=True)
             run_out = out / f"exploration_{args.localization}" / f"{name}_seed{seed}"
             metrics = run_exploration(load_scenario(name), run_out, ExploreOptions(
-                localization=args.localization, seed=seed, max_sim_time_s=args.max_sim_time, progress_every_s=30))
+                localization=args.localization, seed=seed, max_sim_time_s=args.max_sim_time, progress_every_s=30,
+                plan_latency_s=args.plan_latency))
             tri = metrics.get("trilateration_rmse_m", float("nan"))
             metrics["pose_vs_trilateration"] = metrics["pose_rmse_m"] / tri if tri == tri and tri > 0 else float("nan")
             metrics.setdefault("trilateration_rmse_m", float("nan"))

@@ -72,3 +72,21 @@ def test_an_unwritable_output_folder_exits_2_and_writes_nothing(tmp_path):
     result = explore("--scenario", "small_house", "--out", str(blocker / "run"))
     assert result.returncode == 2 and "Traceback" not in result.stderr and "--out" in result.stderr
     assert blocker.read_text() == ""
+
+
+def test_with_a_plan_latency_the_plans_run_on_the_second_core_and_the_house_is_explored(tmp_path):
+    from youbot_drake.autonomy.planning import plan_worker
+
+    worker = plan_worker.shared()
+    submitted = worker._sent
+    m = run_exploration(load_scenario("small_house"), tmp_path,
+                        ExploreOptions(max_sim_time_s=150, quiet=True, plan_latency_s=0.4))
+    assert m["finished"] and m["coverage"] > 0.95 and m["collisions"] == 0, m
+    assert plan_worker.shared() is worker and worker._sent - submitted == m["plans"] > 0
+
+
+def test_a_plan_latency_out_of_range_exits_2(tmp_path):
+    result = explore("--plan-latency", "-0.1", "--out", str(tmp_path / "o"))
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "--plan-latency -0.1" in result.stderr
+    assert not (tmp_path / "o").exists()

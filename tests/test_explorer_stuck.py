@@ -36,8 +36,6 @@ def explore_flickering(s: ExploreSettings, seconds: float):
         _, finished = explorer.step(grid, pose, t, s)
         if finished:
             return t, goals
-        if explorer.goal_xy is None:  # the first plan is on its way
-            continue
         if not goals or np.linalg.norm(goals[-1] - explorer.goal_xy) > s.goal_switch_m:
             goals.append(explorer.goal_xy.copy())
     return None, goals
@@ -53,7 +51,5 @@ def test_going_back_and_forth_between_two_goals_does_not_hold_the_exploration_up
     assert sum(near_table) >= 5 and len(goals) - sum(near_table) >= 5
     # With it, the timer runs on across the switches: the goals are given up in turn, and the
     # exploration ends (standing still, nothing else is done) within a few stuck times.
-    # (Measured: 7 goals given up by 29.3 s with plans worked out at once, 8 by 33.9 s with
-    # plans taken plan_latency_s after they are asked for.)
     finished, goals = explore_flickering(s, 60.0)
-    assert finished is not None and finished < 5 * s.stuck_time_s
+    assert finished is not None and finished < 4 * s.stuck_time_s

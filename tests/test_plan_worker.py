@@ -59,8 +59,7 @@ def test_the_maps_classes_are_the_maps_and_a_sixteenth_of_its_bytes():
 def test_a_plan_is_taken_at_its_latency_and_is_the_plan_of_the_tick_it_was_asked_at():
     grid = room_with_table(unknown_corner=True)
     pose = np.array([0.5, -1.0, 0.0])
-    s = ExploreSettings()
-    assert s.plan_latency_s > 0
+    s = ExploreSettings(plan_latency_s=0.4)
     explorer = Explorer(s, grid.resolution_m)
     twist, finished = explorer.step(grid, pose, 0.0, s)
     # Asked for, not taken: the robot waits for its first plan.
@@ -75,8 +74,8 @@ def test_a_plan_is_taken_at_its_latency_and_is_the_plan_of_the_tick_it_was_asked
     twist, finished = explorer.step(grid, pose, t, s)
     assert explorer.goal_cell == expected.goal_cell and not finished and np.any(twist)
     np.testing.assert_array_equal(explorer.waypoints, expected.waypoints)
-    # Worked out at once (latency 0), the same plan in the first tick.
-    at_once = ExploreSettings(plan_latency_s=0.0)
+    # Worked out at once (latency 0, the default), the same plan in the first tick.
+    at_once = ExploreSettings()
     inline = Explorer(at_once, grid.resolution_m)
     inline.step(grid, pose, 0.0, at_once)
     assert inline.goal_cell == expected.goal_cell
@@ -86,7 +85,7 @@ def test_a_plan_is_taken_at_its_latency_and_is_the_plan_of_the_tick_it_was_asked
 def test_a_plan_is_planned_from_where_the_robot_will_be_when_it_lands():
     grid = room_with_table(unknown_corner=True)
     pose = np.array([0.5, -1.0, 0.3])
-    s = ExploreSettings()
+    s = ExploreSettings(plan_latency_s=0.4)
     explorer = Explorer(s, grid.resolution_m)
     explorer.twist = np.array([0.4, 0.1, 0.5])  # what it was doing: held for the latency
     explorer.step(grid, pose, 0.0, s)

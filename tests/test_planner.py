@@ -12,7 +12,6 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from youbot_drake import ticks
-from youbot_drake.autonomy.planning.explore import ExploreSettings
 from youbot_drake.autonomy.planning.planner import Navigation, Planner, PlannerGoal, PlannerSettings
 from youbot_drake.planar import rotate, wrap_angle
 from synthetic_maps import TABLE_XY, room_with_table
@@ -109,21 +108,15 @@ def test_an_unreachable_goal_is_reported_until_a_new_goal_restarts_the_planner()
     assert status.state == "arrived" and np.linalg.norm(poses[-1, :2] - (-1.0, -1.0)) < 0.01
 
 
-def test_exploring_a_fully_known_map_is_over_with_its_first_plan_and_a_map_with_unknown_floor_is_not():
-    latency_ticks = round(PlannerSettings().explore.plan_latency_s / PERIOD)
+def test_exploring_a_fully_known_map_is_over_at_once_and_a_map_with_unknown_floor_is_not():
     bench = Bench(room_with_table(unknown_corner=True), [0.0, -1.5, 0.0])
     bench.fix("goal", PlannerGoal(1, "explore"))
     status = bench.tick()
-    assert status.state == "moving" and np.all(bench.drive() == 0.0)  # the first plan is on its way
-    for _ in range(latency_ticks):
-        status = bench.tick()
     assert status.state == "moving" and np.linalg.norm(bench.drive()) > 0.0
     assert status.target_xy is not None and status.target_xy[0] < -1.0 and status.target_xy[1] > 1.0
     assert bench.planner.navigation(bench.context).explorer.plans == 1
     bench.fix("grid", room_with_table())
     bench.fix("goal", PlannerGoal(2, "explore"))
-    for _ in range(latency_ticks):
-        assert bench.tick().state == "moving"
     status = bench.tick()
     assert status.goal_id == 2 and status.state == "explored"
     assert np.all(bench.drive() == 0.0)
@@ -153,7 +146,7 @@ def test_a_copy_of_the_planners_memory_is_its_own():
     # Drake copies the planner's state twice a tick; the copies share the arrays, which are
     # read-only, and every change binds new ones (Navigation.__deepcopy__).
     grid = room_with_table(unknown_corner=True)
-    settings = PlannerSettings(explore=ExploreSettings(plan_latency_s=0.0))  # plans in the tick they are asked in
+    settings = PlannerSettings()
     memory = Navigation()
     pose = np.array([0.0, -1.5, 0.0])
     memory.step(PlannerGoal(1, "explore"), 0.0, pose, lambda: grid, None, settings)

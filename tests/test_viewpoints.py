@@ -41,7 +41,7 @@ def room_with_a_door():
 def test_a_frontier_already_in_view_is_not_driven_to():
     grid, door = room_with_a_door()
     pose = np.array([1.3, -1.2, 0.5])  # 1.5 m from the door, facing it
-    s = ExploreSettings(plan_latency_s=0.0)  # the plan in the first tick
+    s = ExploreSettings()
     frontier = frontier_mask(grid)
     assert frontier[door].any()
     # Without the lidar's view the door is the nearest frontier, and the goal.

@@ -51,6 +51,11 @@ MAP_RESOLUTION_RANGE_M = (0.02, 0.1)
 TABLE_CHOICES = ("easy", "all")
 MESHCAT_HELP = ("show the run live in Meshcat, with a pause button and a real-time-rate slider; at the end the "
                 "server stays up until Ctrl-C (only when run from a terminal)")
+PLAN_LATENCY_HELP = ("exploration's plans on a second process, taken S seconds after they are asked for (say 0.4: "
+                     "about x0.85 the wall time, but the run takes its own way; default 0: plans in the planner's "
+                     "tick)")
+# Longer than a replan period, a plan would land after the next was due.
+MAX_PLAN_LATENCY_S = 1.0
 
 
 class UsageError(Exception):
@@ -114,6 +119,13 @@ def _record_path(path: str | None) -> Path | None:
 def _seconds(flag: str, value: float) -> float:
     if not (math.isfinite(value) and value > 0):
         raise UsageError(f"{flag} {value}: expected a positive, finite number of seconds")
+    return value
+
+
+def _plan_latency(value: float) -> float:
+    if not (math.isfinite(value) and 0 <= value <= MAX_PLAN_LATENCY_S):
+        raise UsageError(f"--plan-latency {value}: expected seconds from 0 to {MAX_PLAN_LATENCY_S:g} "
+                         "(0: plans in the planner's tick)")
     return value
 
 
@@ -218,6 +230,7 @@ def run_explore(args, manipulate: bool = False) -> dict:
     if args.localization not in LOCALIZATION_MILESTONE:
         raise UsageError(f"--localization {args.localization}: expected one of {', '.join(LOCALIZATION_MILESTONE)}")
     max_sim_time = _seconds("--max-sim-time", args.max_sim_time)
+    plan_latency = _plan_latency(getattr(args, "plan_latency", 0.0))
     if args.seed is not None and args.seed < 0:
         raise UsageError(f"--seed {args.seed}: expected a whole number >= 0")
     _check_tables(args)
@@ -239,7 +252,7 @@ def run_explore(args, manipulate: bool = False) -> dict:
           f"seed {seed}", flush=True)
     options = ExploreOptions(localization=args.localization, seed=seed, max_sim_time_s=max_sim_time,
                              record=str(record) if record else None, meshcat=meshcat, manipulate=manipulate,
-                             initial_grid=initial_grid, interactive=args.meshcat)
+                             initial_grid=initial_grid, interactive=args.meshcat, plan_latency_s=plan_latency)
     metrics = run_exploration(scenario, out, options)
     files = ["metrics.json", "map.png", *(["tables.png"] if manipulate else []),
              *(["pose_error.png"] if args.localization == "slam" else []), "map.pgm", "map.yaml"]
@@ -428,6 +441,7 @@ def make_parser() -> argparse.ArgumentParser:
     explore.add_argument("--max-sim-time", type=float, default=600.0, help="simulated seconds at most (default 600)")
     explore.add_argument("--record", metavar="FILE.html", help="write a Meshcat replay that opens in a browser")
     explore.add_argument("--meshcat", action="store_true", help=MESHCAT_HELP)
+    explore.add_argument("--plan-latency", type=float, default=0.0, metavar="S", help=PLAN_LATENCY_HELP)
     explore.set_defaults(run=run_explore)
 
     for name, run, text, localization, time_limit in (
@@ -453,6 +467,8 @@ def make_parser() -> argparse.ArgumentParser:
         command.add_argument("--platform", action=argparse.BooleanOptionalAction, default=True,
                              help="stage up to three objects on the robot's back platform and carry four a trip "
                                   "(default; --no-platform: one at a time, in hand)")
+        if name == "run":
+            command.add_argument("--plan-latency", type=float, default=0.0, metavar="S", help=PLAN_LATENCY_HELP)
         command.set_defaults(run=run)
 
     houses = commands.add_parser("houses", help="write random houses (scenario files and pictures)")

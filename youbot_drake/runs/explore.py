@@ -29,6 +29,8 @@ from youbot_drake.autonomy.diagram import (BEACON_RANGE_M, LOCALIZATION_MILESTON
                                            make_autonomy)
 from youbot_drake.autonomy.estimation.slam import SLAM_GRID_SIZE_M
 from youbot_drake.autonomy.planning import plan_worker
+from youbot_drake.autonomy.planning.explore import ExploreSettings
+from youbot_drake.autonomy.planning.planner import PlannerSettings
 from youbot_drake.evaluation.objects import manipulation_score, mission_record, object_outcomes
 from youbot_drake.evaluation.true_map import map_quality, true_map
 from youbot_drake.outputs import staged_folder, write_metrics
@@ -60,6 +62,9 @@ class ExploreOptions:
     manipulate: object = False
     # A map to start from (an OccupancyGrid, e.g. OccupancyGrid.from_ros_map of a saved map).
     initial_grid: object = None
+    # Exploration's plans on the second core, taken this long (s) after they are asked for
+    # (ExploreSettings.plan_latency_s; 0: in the planner's tick).
+    plan_latency_s: float = 0.0
 
 
 class RobotWallContacts:
@@ -91,7 +96,8 @@ class RobotWallContacts:
 
 
 def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> dict:
-    plan_worker.shared()  # started first: it imports its modules while the station is built
+    if options.plan_latency_s > 0:
+        plan_worker.shared()  # started first: it imports its modules while the station is built
     milestone = LOCALIZATION_MILESTONE[options.localization]
     scenario.seed = options.seed
     scenario.sensors.beacons.max_range_m = BEACON_RANGE_M[options.localization]
@@ -114,7 +120,9 @@ def run_exploration(scenario: Scenario, out: Path, options: ExploreOptions) -> d
     station = builder.AddSystem(make_station(scenario, options.meshcat,
                                              meshcat_period_s=MISSION_FRAME_S if options.manipulate else None))
     camera = scenario.sensors.camera
+    planner = PlannerSettings(explore=ExploreSettings(plan_latency_s=options.plan_latency_s))
     autonomy = builder.AddSystem(make_autonomy(options.localization, scenario.control_period_s, seed=options.seed,
+                                                planner=planner,
                                                 num_beacons=len(scenario.house.beacons),
                                                 manipulation=options.manipulate,
                                                 num_camera_points=camera.depth_width_px * camera.depth_height_px,

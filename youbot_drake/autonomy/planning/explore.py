@@ -4,10 +4,10 @@ The planner (planning/planner.py) runs this for an "explore" goal. Every replan 
 when a goal is reached, given up or comes into view) it asks the grid planner for the next goal
 (one Dijkstra from the robot prices every frontier; the goal is the first stop of the quickest
 tour of them, planning/tour.py), smooths the path for the holonomic base and follows it.
-That plan (`route_to_next_goal`, 20-25 ms) runs on the plan worker, a second process
-(planning/plan_worker.py), and is taken plan_latency_s after it is asked for; so it is asked
-for that much ahead, planned from where the robot will be by then (its last command held),
-and the robot keeps to its last plan meanwhile.
+With a plan latency (ExploreSettings.plan_latency_s) that plan (`route_to_next_goal`, 20-25
+ms) runs on the plan worker, a second process (planning/plan_worker.py), and is taken that
+long after it is asked for; so it is asked for that much ahead, planned from where the robot
+will be by then (its last command held), and the robot keeps to its last plan meanwhile.
 A frontier cell is done once it is in the lidar's view (planning/viewpoints.py): near enough,
 inside the field of view and in the line of sight. The lidar has seen past it then, so the
 robot turns to the next goal without driving there, and without stopping; a frontier cell
@@ -54,12 +54,14 @@ class ExploreSettings:
     follower: FollowerSettings = AT_RIM_CAP
     # Replan this often (s): the map grows as the robot drives, and frontiers close.
     replan_period_s: float = 1.0
-    # A plan is worked out on the plan worker (the second core, planning/plan_worker.py) and
-    # taken this long (s) after it is asked for, on the map of that moment and from where the
-    # robot will be when it lands; the robot keeps to its last plan meanwhile. A plan takes 20-25 ms of the worker's time, and the
-    # simulation runs 0.4 s in 40-45 ms beside it (0.25 s: it waited for one plan in two).
-    # 0: worked out at once, in the planner's own tick.
-    plan_latency_s: float = 0.4
+    # 0: a plan is worked out in the planner's own tick. Above 0 (say 0.4): on the plan worker
+    # (the second core, planning/plan_worker.py), and taken this long (s) after it is asked
+    # for, on the map of that moment and from where the robot will be when it lands; the
+    # robot keeps to its last plan meanwhile. A plan takes 20-25 ms of the worker's time, and
+    # the simulation runs 0.4 s of a GPS exploration in 40-45 ms beside it (at 0.25 s it
+    # waited for one plan in two). Faster in wall time (x0.85), but every run goes its own
+    # way from the first plan on (docs/speed.md): so not the default.
+    plan_latency_s: float = 0.0
     # A frontier cell is in view (done) within this range of the lidar (m; it sees 5 m, but far
     # out its rays fan apart and graze the floor's edges) ...
     in_view_range_m: float = 2.5
