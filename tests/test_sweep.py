@@ -53,6 +53,10 @@ def test_every_combination_is_one_run_with_its_own_folder(tmp_path):
                                 "1200", "--out", "O", "--tables", "easy"]
     assert s.milestone == "2.i"
     assert plan_runs(files[:1], [0], ["beacons"], "explore", "easy", 600.0, 1320.0)[0].milestone == "1.ii"
+    # With a plan latency the run goes its own way: its own folder, and the flag passed on.
+    (late,) = plan_runs(files[:1], [0], ["gps"], "explore", "easy", 600.0, 1320.0, plan_latency_s=0.4)
+    assert late.folder(tmp_path) == tmp_path / "runs" / "small_house" / "explore_gps_seed0_latency0.4"
+    assert late.argv("F", "O")[-2:] == ["--plan-latency", "0.4"]
 
 
 def test_a_run_is_finished_only_with_a_complete_metrics_file(tmp_path):
@@ -129,6 +133,7 @@ def test_a_sweep_on_local_ray_resumes_and_records_a_timeout(tmp_path):
 def test_sweep_mistakes_exit_2_before_any_run(tmp_path):
     cases = [(["--seeds", "3-1"], "--seeds 3-1"), (["--localization", "gps,radar"], "--localization gps,radar"),
              (["--workers", "0"], "--workers 0"), (["--command", "run", "--tables", "hard"], "--tables"),
+             (["--plan-latency", "2"], "--plan-latency 2"),
              (["--localization", "beacons", "--scenarios", str(tmp_path / "nob.yaml")], "house.beacons")]
     (tmp_path / "nob.yaml").write_text("house: {size_m: 6, walls: [{name: w, center_xy: [0, 2.9], length_m: 6}]}\n")
     for extra, expected in cases:

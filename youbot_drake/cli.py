@@ -352,6 +352,7 @@ def run_sweep(args) -> dict:
     max_sim_time = _seconds("--max-sim-time", default_time if args.max_sim_time is None else args.max_sim_time)
     # A run slower than half real time (a loaded machine runs at 1-6x) is taken as hung.
     timeout = _seconds("--timeout", args.timeout) if args.timeout is not None else 2 * max_sim_time + 120
+    plan_latency = _plan_latency(args.plan_latency)
     try:
         seeds = parse_seeds(args.seeds)
         files = scenario_files(args.scenarios)
@@ -362,7 +363,8 @@ def run_sweep(args) -> dict:
         for loc in localizations:
             _check_for_mission(argparse.Namespace(scenario=str(f)), scenario, loc)
     out = _output_dir(args.out)
-    specs = plan_runs(files, seeds, localizations, args.command_to_run, args.tables, max_sim_time, timeout)
+    specs = plan_runs(files, seeds, localizations, args.command_to_run, args.tables, max_sim_time, timeout,
+                      plan_latency)
 
     from youbot_drake.sweep.engine import run_on_ray
     from youbot_drake.sweep.report import collect_rows, write_reports
@@ -493,6 +495,7 @@ def make_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--address", default=None, help="a Ray cluster's address (ray://HOST:10001 or auto)")
     sweep.add_argument("--out", default="out/sweep", help="output folder (default out/sweep)")
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sweep.add_argument("--plan-latency", type=float, default=0.0, metavar="S", help=PLAN_LATENCY_HELP)
     sweep.set_defaults(run=run_sweep)
 
     teleop = commands.add_parser("teleop", help="drive the youBot by hand in Meshcat; the map builds as you drive")

@@ -36,11 +36,15 @@ class RunSpec:
     tables: str  # easy | all (run only; "" for explore)
     max_sim_time_s: float
     timeout_s: float
+    plan_latency_s: float = 0.0  # --plan-latency (0: plans in the planner's tick)
 
     @property
     def key(self) -> str:
         what = self.command if self.command == "explore" else f"run-{self.tables}"
-        return f"{self.scenario}/{what}_{self.localization}_seed{self.seed}"
+        # A run with a plan latency goes its own way: its own folder, so that a sweep resumed
+        # with another latency does not take it for finished.
+        latency = f"_latency{self.plan_latency_s:g}" if self.plan_latency_s > 0 else ""
+        return f"{self.scenario}/{what}_{self.localization}_seed{self.seed}{latency}"
 
     def folder(self, out: Path) -> Path:
         return Path(out) / "runs" / self.key
@@ -49,7 +53,8 @@ class RunSpec:
         """The run's command line after `youbot-drake`."""
         args = [self.command, "--scenario", scenario_file, "--seed", str(self.seed), "--localization",
                 self.localization, "--max-sim-time", f"{self.max_sim_time_s:g}", "--out", out]
-        return args + (["--tables", self.tables] if self.command == "run" else [])
+        args += ["--tables", self.tables] if self.command == "run" else []
+        return args + (["--plan-latency", f"{self.plan_latency_s:g}"] if self.plan_latency_s > 0 else [])
 
     @property
     def milestone(self) -> str:
@@ -96,8 +101,9 @@ def scenario_files(items: list[str]) -> list[Path]:
 
 
 def plan_runs(files: list[Path], seeds: list[int], localizations: list[str], command: str, tables: str,
-              max_sim_time_s: float, timeout_s: float) -> list[RunSpec]:
-    return [RunSpec(f.stem, str(f), seed, loc, command, tables if command == "run" else "", max_sim_time_s, timeout_s)
+              max_sim_time_s: float, timeout_s: float, plan_latency_s: float = 0.0) -> list[RunSpec]:
+    return [RunSpec(f.stem, str(f), seed, loc, command, tables if command == "run" else "", max_sim_time_s, timeout_s,
+                    plan_latency_s)
             for f in files for loc in localizations for seed in seeds]
 
 
