@@ -27,6 +27,12 @@ def frozen(array: np.ndarray) -> np.ndarray:
     return array
 
 
+def unpacked(bits: np.ndarray, shape) -> np.ndarray:
+    """The bool array of `shape` that np.packbits(mask) gave `bits` for (a new, writable array):
+    a mask kept packed so that Drake's copies of a state, or a pipe, carry 1/8 of its bytes."""
+    return np.unpackbits(bits, count=int(np.prod(shape))).view(bool).reshape(shape)
+
+
 def read_only(values, dtype=float) -> np.ndarray | None:
     """A read-only copy of `values` as an array (None stays None)."""
     return None if values is None else frozen(np.array(values, dtype=dtype))

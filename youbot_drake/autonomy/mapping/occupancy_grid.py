@@ -22,7 +22,7 @@ import numpy as np
 
 from youbot_drake.autonomy.mapping import costmap as _costmap
 from youbot_drake.autonomy.mapping.costmap import SOFT_COST_DECAY_M, SOFT_COST_WEIGHT  # noqa: F401 (API)
-from youbot_drake.autonomy.values import shallow_copy
+from youbot_drake.autonomy.values import shallow_copy, unpacked
 
 # Rays are sampled at this step, in cells (the brief: at most half a cell).
 RAY_STEP_CELLS = 0.5
@@ -398,9 +398,7 @@ class GridClasses:
         s = self.settings
         out = OccupancyGrid(s, self.center_xy)
         out.lower_left_xy = self.lower_left_xy
-        n = out._logodds.size
-        occupied = np.unpackbits(self.occupied_bits, count=n).view(bool).reshape(out.shape)
-        free = np.unpackbits(self.free_bits, count=n).view(bool).reshape(out.shape)
+        occupied, free = unpacked(self.occupied_bits, out.shape), unpacked(self.free_bits, out.shape)
         out._logodds[:] = (s.free_below_logodds + s.occupied_above_logodds) / 2
         out._logodds[occupied] = s.occupied_above_logodds + 1.0
         out._logodds[free] = s.free_below_logodds - 1.0

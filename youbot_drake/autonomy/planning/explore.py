@@ -36,7 +36,7 @@ from youbot_drake.autonomy.planning.goto import GoToSettings, hold
 from youbot_drake.autonomy.planning.grid_planner import Blacklist, ExplorationSettings, next_goal
 from youbot_drake.autonomy.planning.smoothing import roomy_cells, smooth_path, waypoints_to_world
 from youbot_drake.autonomy.planning.viewpoints import in_view
-from youbot_drake.autonomy.values import frozen, shallow_copy
+from youbot_drake.autonomy.values import frozen, shallow_copy, unpacked
 from youbot_drake.planar import compose
 
 
@@ -119,8 +119,7 @@ def _route_job(classes, pose, s: ExploreSettings, blacklist, frontier_bits, prev
     """route_to_next_goal on the plan worker, from the map's classes and the frontier's bits (what
     the planner reads of them, in a few tens of kilobytes: a pipe takes them at once)."""
     grid = classes.grid()
-    frontier = np.unpackbits(frontier_bits, count=grid.shape[0] * grid.shape[1]).view(bool).reshape(grid.shape)
-    return route_to_next_goal(grid, pose, s, blacklist, frontier, previous_cell)
+    return route_to_next_goal(grid, pose, s, blacklist, unpacked(frontier_bits, grid.shape), previous_cell)
 
 
 class Explorer:
@@ -169,7 +168,7 @@ class Explorer:
         # A plan asked for now is taken plan_latency_s later: it is planned from where the
         # robot will be then (its last command held), at the time the robot would have
         # re-planned with no latency (every replan period, or when the goal comes into view).
-        ahead = compose(pose, self.twist * s.plan_latency_s)
+        ahead = compose(pose, self.twist * s.plan_latency_s) if s.plan_latency_s > 0 else pose
         if self.pending is None and (self.goal_cell is None
                                      or t + s.plan_latency_s - self.planned_at >= s.replan_period_s
                                      or self._goal_in_view(grid, ahead, s)):
@@ -215,7 +214,7 @@ class Explorer:
         """Bool grid of the frontier cells that were in view and stayed frontier cells."""
         if self.seen_bits is None:
             return np.zeros(shape, dtype=bool)
-        return np.unpackbits(self.seen_bits, count=shape[0] * shape[1]).reshape(shape).astype(bool)
+        return unpacked(self.seen_bits, shape)
 
     def _plan(self, grid, pose, t: float, s: ExploreSettings) -> None:
         """Asks for the next goal from `pose` (where the robot will be when it lands): worked out
