@@ -36,6 +36,7 @@ bench: $(VENV)/.installed
 	$(PY) -m benchmarks.exploration --localization beacons-5m --out $(OUT)/bench
 	$(PY) -m benchmarks.exploration --localization slam --scenarios house_2022 house_diagonal --out $(OUT)/bench
 	$(PY) -m benchmarks.phases --localization gps --runs 3 --out $(OUT)/bench
+	$(PY) -m benchmarks.second_core --runs 3 --duration 60 --out $(OUT)/bench
 	$(PY) -m benchmarks.mission --out $(OUT)/bench
 	$(PY) -m benchmarks.mission --tables all --out $(OUT)/bench/all
 
