@@ -9,7 +9,11 @@
    but pydrake's LeafSystem takes Python's GIL at every step of the simulator (its
    DoGetWitnessFunctions trampoline), so with a Python system in the diagram each step
    waits for the other thread's Python (up to sys.getswitchinterval(), 5 ms).
-2. `lockstep`: house_2022's run (`explore`, or the whole mission with --mission) for
+2. `core`: house_2022's plant and scene graph alone (no Python system: the youBot's desired
+   state fixed, standing at its start, the objects asleep) stepped 20 s alone, then beside a
+   GPS exploration of 90 s on a thread (from 4 s after its start: its station is built): what
+   the two cores' shared hardware costs each.
+3. `lockstep`: house_2022's run (`explore`, or the whole mission with --mission) for
    --duration simulated seconds three ways, alternated: as one Diagram (as every run is); as
    two simulators, the station and the autonomy, in lockstep a control period at a time; and
    the same with the station's steps after its sensors' samples on a thread while the
@@ -20,6 +24,7 @@
 
 import argparse
 import statistics
+from pathlib import Path
 import sys
 import threading
 import time
@@ -27,7 +32,7 @@ import time
 import numpy as np
 from pydrake.geometry import Box
 from pydrake.math import RigidTransform
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction
+from pydrake.multibody.plant import AddMultibodyPlant, AddMultibodyPlantSceneGraph, CoulombFriction
 from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
@@ -37,8 +42,9 @@ from youbot_drake.autonomy.diagram import (BEACON_RANGE_M, LOCALIZATION_MILESTON
                                            make_autonomy)
 from youbot_drake.autonomy.mission.manipulate import ManipulationSettings
 from youbot_drake.station.scenario import load_scenario
-from youbot_drake.station.simulation import StationSimulation
-from youbot_drake.station.station import make_station
+from youbot_drake.runs.explore import ExploreOptions, run_exploration
+from youbot_drake.station.simulation import ObjectSleep, StationSimulation
+from youbot_drake.station.station import add_world, make_station, rest_objects_on_supports, set_start_pose
 
 from benchmarks.report import write_report
 
@@ -101,6 +107,48 @@ def gil() -> dict:
         out[name] = {"alone_s": alone, "beside_a_python_thread_s": beside}
         print(f"  {name}: 1 s of steps in {alone:.3f} s alone, {beside:.3f} s beside a Python thread", flush=True)
     return out
+
+
+def core(out_dir) -> dict:
+    """ms a step of house_2022's plant and scene graph alone, then beside an exploration."""
+    scenario = load_scenario("house_2022")
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
+    youbot = add_world(plant, scenario)
+    plant.Finalize()
+    rest_objects_on_supports(plant, scene_graph, scenario)
+    set_start_pose(plant, youbot, scenario)
+    sim = Simulator(builder.Build())
+    context = sim.get_mutable_context()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    scene_graph_context = scene_graph.GetMyMutableContextFromRoot(context)
+    desired = plant.get_desired_state_input_port(youbot)
+    standing = np.concatenate([plant.GetPositions(plant_context, youbot), np.zeros(plant.num_velocities(youbot))])
+    desired.FixValue(plant_context, standing[:desired.size()])
+    sleep = ObjectSleep(plant, scene_graph, scenario.house.objects)
+    sim.Initialize()
+    for _ in range(60):  # 3 s: the objects settle and sleep
+        sim.AdvanceTo(context.get_time() + scenario.control_period_s, interruptible=False)
+        sleep.update(plant_context, scene_graph_context)
+    steps = round(20.0 / scenario.plant_config.time_step)
+
+    def ms_a_step():
+        start = time.perf_counter()
+        sim.AdvanceTo(context.get_time() + 20.0, interruptible=False)
+        return (time.perf_counter() - start) / steps * 1e3
+
+    alone = ms_a_step()
+    done = {}
+    explore = threading.Thread(target=lambda: done.update(run_exploration(
+        load_scenario("house_2022"), out_dir, ExploreOptions(localization="gps", max_sim_time_s=90.0, quiet=True))))
+    explore.start()
+    time.sleep(4.0)  # the station is built, the exploration under way
+    beside = ms_a_step()
+    explore.join()
+    print(f"  the plant alone: {alone:.3f} ms a step; beside a GPS exploration on a thread {beside:.3f} ms "
+          f"(the exploration: 90 s in {done['wall_time_s']:.1f} s)", flush=True)
+    return {"alone_ms_a_step": alone, "beside_an_exploration_ms_a_step": beside,
+            "exploration_wall_s": done["wall_time_s"]}
 
 
 def _scenario(localization: str):
@@ -226,6 +274,8 @@ def main(argv=None):
         sys.setswitchinterval(args.switch_interval)
     print("the plant's steps beside a Python thread:", flush=True)
     report = {"gil": gil(), "switch_interval_s": sys.getswitchinterval()}
+    print("the plant without Python systems beside a run:", flush=True)
+    report["core"] = core(Path(args.out) / "second_core_explore")
     walls, poses = {name: [] for name in WAYS}, {}
     for r in range(args.runs):
         for name, way in WAYS.items():
