@@ -32,7 +32,7 @@ import time
 import numpy as np
 from pydrake.geometry import Box
 from pydrake.math import RigidTransform
-from pydrake.multibody.plant import AddMultibodyPlant, AddMultibodyPlantSceneGraph, CoulombFriction
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction
 from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
@@ -44,7 +44,7 @@ from youbot_drake.autonomy.mission.manipulate import ManipulationSettings
 from youbot_drake.station.scenario import load_scenario
 from youbot_drake.runs.explore import ExploreOptions, run_exploration
 from youbot_drake.station.simulation import ObjectSleep, StationSimulation
-from youbot_drake.station.station import add_world, make_station, rest_objects_on_supports, set_start_pose
+from youbot_drake.station.station import add_plant, make_station
 
 from benchmarks.report import write_report
 
@@ -113,11 +113,7 @@ def core(out_dir) -> dict:
     """ms a step of house_2022's plant and scene graph alone, then beside an exploration."""
     scenario = load_scenario("house_2022")
     builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
-    youbot = add_world(plant, scenario)
-    plant.Finalize()
-    rest_objects_on_supports(plant, scene_graph, scenario)
-    set_start_pose(plant, youbot, scenario)
+    plant, scene_graph, youbot = add_plant(builder, scenario)
     sim = Simulator(builder.Build())
     context = sim.get_mutable_context()
     plant_context = plant.GetMyMutableContextFromRoot(context)

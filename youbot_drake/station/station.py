@@ -89,6 +89,17 @@ def rest_objects_on_supports(plant, scene_graph, scenario: Scenario) -> None:
         manager.Apply(CollisionFilterDeclaration().ExcludeBetween(GeometrySet(shape), furniture))
 
 
+def add_plant(builder, scenario: Scenario):
+    """The scenario's world in a finalized plant and its scene graph, the objects on their
+    supports and the youBot at its start; returns (plant, scene_graph, youbot)."""
+    plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
+    youbot = add_world(plant, scenario)
+    plant.Finalize()
+    rest_objects_on_supports(plant, scene_graph, scenario)
+    set_start_pose(plant, youbot, scenario)
+    return plant, scene_graph, youbot
+
+
 def set_start_pose(plant, youbot, scenario: Scenario) -> None:
     """The scenario's start: base pose, arm pose, gripper open, camera straight ahead."""
     start = scenario.robot_start
@@ -157,11 +168,7 @@ def make_station(scenario: Scenario, meshcat=None, meshcat_period_s: float | Non
     With a Meshcat, the scene is drawn every meshcat_period_s (default: the control period);
     a recorded replay holds one frame per drawing."""
     builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
-    youbot = add_world(plant, scenario)
-    plant.Finalize()
-    rest_objects_on_supports(plant, scene_graph, scenario)
-    set_start_pose(plant, youbot, scenario)
+    plant, scene_graph, youbot = add_plant(builder, scenario)
 
     driver = builder.AddNamedSystem(
         "youbot.driver",
