@@ -23,11 +23,12 @@
 """
 
 import argparse
+import functools
 import statistics
-from pathlib import Path
 import sys
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import Box
@@ -41,8 +42,8 @@ from youbot_drake import ticks
 from youbot_drake.autonomy.diagram import (BEACON_RANGE_M, LOCALIZATION_MILESTONE, check_wiring, connect_autonomy,
                                            make_autonomy)
 from youbot_drake.autonomy.mission.manipulate import ManipulationSettings
-from youbot_drake.station.scenario import load_scenario
 from youbot_drake.runs.explore import ExploreOptions, run_exploration
+from youbot_drake.station.scenario import load_scenario
 from youbot_drake.station.simulation import ObjectSleep, StationSimulation
 from youbot_drake.station.station import add_plant, make_station
 
@@ -118,9 +119,10 @@ def core(out_dir) -> dict:
     context = sim.get_mutable_context()
     plant_context = plant.GetMyMutableContextFromRoot(context)
     scene_graph_context = scene_graph.GetMyMutableContextFromRoot(context)
-    desired = plant.get_desired_state_input_port(youbot)
-    standing = np.concatenate([plant.GetPositions(plant_context, youbot), np.zeros(plant.num_velocities(youbot))])
-    desired.FixValue(plant_context, standing[:desired.size()])
+    # Standing where it starts: its actuated joints held where they are, at rest.
+    joints = [plant.get_joint_actuator(a).joint() for a in plant.GetJointActuatorIndices(youbot)]
+    held = [joint.GetOnePosition(plant_context) for joint in joints]
+    plant.get_desired_state_input_port(youbot).FixValue(plant_context, np.concatenate([held, np.zeros(len(joints))]))
     sleep = ObjectSleep(plant, scene_graph, scenario.house.objects)
     sim.Initialize()
     for _ in range(60):  # 3 s: the objects settle and sleep
@@ -184,6 +186,45 @@ def _fixer(port, context, value):
     return lambda v: fixed.GetMutableData().set_value(v)
 
 
+class _Stepper:
+    """A thread that advances `simulator` to the time given to `start` (its GIL released but
+    for pydrake's calls into the Python systems); `join` waits for it and raises what it raised."""
+
+    def __init__(self, simulator):
+        self._simulator = simulator
+        self._go, self._done = threading.Event(), threading.Event()
+        self._until, self._error = None, None
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self):
+        while True:
+            self._go.wait()
+            self._go.clear()
+            if self._until is None:
+                return
+            try:
+                self._simulator.AdvanceTo(self._until, interruptible=False)
+            except BaseException as error:  # raised again by join, in the caller's thread
+                self._error = error
+            self._done.set()
+
+    def start(self, until: float) -> None:
+        self._until = until
+        self._go.set()
+
+    def join(self) -> None:
+        self._done.wait()
+        self._done.clear()
+        if self._error is not None:
+            raise self._error
+
+    def close(self) -> None:
+        self._until = None
+        self._go.set()
+        self._thread.join()
+
+
 def lockstep(localization: str, mission: bool, duration_s: float, threaded: bool):
     """The station and the autonomy as two simulators, a control period at a time: the
     station up to its sensors' samples, their readings into the autonomy's inputs, then the
@@ -214,46 +255,38 @@ def lockstep(localization: str, mission: bool, duration_s: float, threaded: bool
     robot.Initialize()
     contacts = station.GetOutputPort("ground_truth.contact_results")
     period = scenario.control_period_s
-    go, done, until = threading.Event(), threading.Event(), [0.0]
-
-    def steps():
-        while True:
-            go.wait()
-            go.clear()
-            world.simulator.AdvanceTo(until[0], interruptible=False)
-            done.set()
-
-    if threaded:
-        threading.Thread(target=steps, daemon=True).start()
+    steps = _Stepper(world.simulator) if threaded else None
     start = time.perf_counter()
     k = 0
-    while k * period < duration_s - 1e-9:
-        contacts.Eval(world.station_context)
-        world.simulator.AdvanceTo(k * period + (ticks.SENSORS_S + ticks.ESTIMATOR_S) / 2)
-        for source, fix in readings:
-            fix(source.Eval(world.station_context))
-        k += 1
-        if threaded:
-            until[0] = k * period
-            go.set()
-            robot.AdvanceTo(k * period)
-            done.wait()
-            done.clear()
-        else:
-            world.simulator.AdvanceTo(k * period)
-            robot.AdvanceTo(k * period)
-        for port, fix in commands:
-            fix(port.Eval(robot_context))
-        if world.sleep is not None:
-            world.sleep.update(world.plant_context, world.scene_graph_context)
+    try:
+        while k * period < duration_s - 1e-9:
+            contacts.Eval(world.station_context)
+            world.simulator.AdvanceTo(k * period + (ticks.SENSORS_S + ticks.ESTIMATOR_S) / 2)
+            for source, fix in readings:
+                fix(source.Eval(world.station_context))
+            k += 1
+            if threaded:
+                steps.start(k * period)
+                robot.AdvanceTo(k * period)
+                steps.join()
+            else:
+                world.simulator.AdvanceTo(k * period)
+                robot.AdvanceTo(k * period)
+            for port, fix in commands:
+                fix(port.Eval(robot_context))
+            if world.sleep is not None:
+                world.sleep.update(world.plant_context, world.scene_graph_context)
+    finally:
+        if steps is not None:
+            steps.close()
     wall = time.perf_counter() - start
     return wall, station.GetOutputPort("ground_truth.youbot_pose").Eval(world.station_context).copy()
 
 
 WAYS = {
-    "one Diagram": lambda loc, mission, d: one_diagram(loc, mission, d),
-    "two simulators in lockstep": lambda loc, mission, d: lockstep(loc, mission, d, threaded=False),
-    "the same, the station's steps on a thread": lambda loc, mission, d: lockstep(loc, mission, d, threaded=True),
+    "one Diagram": one_diagram,
+    "two simulators in lockstep": functools.partial(lockstep, threaded=False),
+    "the same, the station's steps on a thread": functools.partial(lockstep, threaded=True),
 }
 
 
